@@ -1,0 +1,1 @@
+"""zenstage server/models."""

@@ -1,0 +1,184 @@
+"""Stage's ``position`` model: a mobile base with diff / omni / car drive and odometry.
+
+Semantics follow ``libstage/model_position.cc``: the commanded velocity is converted by the
+drive mode, clamped to ``velocity_bounds`` and applied as a first-order step in the robot frame
+each ``interval_sim`` (``newpose = pose + v*dt`` rotated by the current heading). Position
+control (``GoTo``) uses Stage's fixed gains. Localization is ``gps`` (the true pose) or ``odom``
+(velocities integrated with a constant error drawn once, uniform in [-E/2, E/2]).
+
+:class:`PositionArray` does this for every position model at once with numpy, so a thousand
+robots cost a handful of array operations per step. Collision checking is not done here: the
+world proposes these poses to the physics, which refuses overlapping moves.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..worldfile import Entity, WorldFileError
+from .model import Model
+
+DRIVES = ("diff", "omni", "car")
+LOCALIZATIONS = ("gps", "odom")
+#: Stage's defaults (model_position.cc doc block), angles in radians.
+DEFAULT_VELOCITY_BOUNDS = (-1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -math.pi / 2, math.pi / 2)
+DEFAULT_ODOM_ERROR = (0.03, 0.03, 0.0, 0.05)
+#: Stage's position-control constants (ModelPosition::Update, CONTROL_POSITION).
+GOTO_MAX_SPEED_X = 0.4  # m/s
+GOTO_MAX_SPEED_Y = 0.4  # m/s
+GOTO_MAX_SPEED_A = 1.0  # rad/s
+GOTO_CLOSE_ENOUGH = 0.02  # m
+GOTO_HEADING_TOLERANCE = math.pi / 16  # rad: drive forward only when pointing this well
+
+CONTROL_VELOCITY = 0
+CONTROL_POSITION = 1
+
+
+@dataclass
+class PositionModel(Model):
+    drive: str = "diff"
+    localization: str = "gps"
+    velocity_bounds: tuple = DEFAULT_VELOCITY_BOUNDS
+    odom_error: tuple = DEFAULT_ODOM_ERROR
+    wheelbase: float = 1.0
+    initial_velocity: tuple = (0.0, 0.0, 0.0)
+    slot: int = -1  # row in the PositionArray
+
+
+def load_position(e: Entity, m: PositionModel) -> None:
+    """Read the position-specific properties into ``m``."""
+    drive = e.read_string("drive", "diff")
+    if drive not in DRIVES:
+        raise WorldFileError(
+            e.where("drive"), f'drive must be "diff", "omni" or "car", got "{drive}"'
+        )
+    loc = e.read_string("localization", "gps")
+    if loc not in LOCALIZATIONS:
+        raise WorldFileError(
+            e.where("localization"), f'localization must be "gps" or "odom", got "{loc}"'
+        )
+    m.drive, m.localization = drive, loc
+    m.velocity_bounds = e.read_tuple("velocity_bounds", "llllllaa", DEFAULT_VELOCITY_BOUNDS)
+    vb = m.velocity_bounds
+    for i in range(0, 8, 2):
+        if vb[i] > vb[i + 1]:
+            raise WorldFileError(
+                e.where("velocity_bounds"),
+                "velocity_bounds must be [min max] pairs with min <= max",
+            )
+    m.odom_error = e.read_tuple("odom_error", "llla", DEFAULT_ODOM_ERROR)
+    m.wheelbase = e.read_length("wheelbase", 1.0)
+    vx, vy, _vz, va = e.read_tuple("velocity", "llla", (0.0, 0.0, 0.0, 0.0))
+    m.initial_velocity = (vx, vy, va)
+    # Read but unused: Stage 4 ignores localization_origin in gps mode (rtv/Stage#36) and
+    # its diff drive applies velocity commands without acceleration limits.
+    e.touch("localization_origin", "acceleration_bounds")
+
+
+class PositionArray:
+    """Kinematic state of all position models, one row each."""
+
+    def __init__(self, models: list[PositionModel]) -> None:
+        n = len(models)
+        self.models = models
+        for i, m in enumerate(models):
+            m.slot = i
+        self.drive = np.array([DRIVES.index(m.drive) for m in models], dtype=np.int8)
+        self.odom = np.array([m.localization == "odom" for m in models], dtype=bool)
+        vb = np.array([m.velocity_bounds for m in models], dtype=float).reshape(n, 8)
+        self.vmin = vb[:, [0, 2, 6]]
+        self.vmax = vb[:, [1, 3, 7]]
+        self.wheelbase = np.array([m.wheelbase for m in models], dtype=float)
+        self.cmd = np.zeros((n, 3))  # goal velocity (x, y, a) in the robot frame
+        self.goal = np.zeros((n, 3))  # goal pose for position control
+        self.control = np.zeros(n, dtype=np.int8)
+        self.vel = np.zeros((n, 3))  # velocity applied in the last step
+        self.est = np.zeros((n, 3))  # odometry / gps pose estimate
+        self.odom_err = np.zeros((n, 3))
+        self.stall = np.zeros(n, dtype=bool)
+        self.collisions = np.zeros(n, dtype=np.int64)
+
+    def reset(self, poses: np.ndarray, rngs: list[np.random.Generator]) -> None:
+        """Initial state: commands from the world file, odometry at the start pose."""
+        for i, m in enumerate(self.models):
+            self.cmd[i] = m.initial_velocity
+            e = np.array(m.odom_error, dtype=float)[[0, 1, 3]]
+            self.odom_err[i] = rngs[i].uniform(-e / 2, e / 2) if np.any(e) else 0.0
+        self.control[:] = CONTROL_VELOCITY
+        self.goal[:] = 0.0
+        self.vel[:] = 0.0
+        self.est[:] = poses
+        self.stall[:] = False
+        self.collisions[:] = 0
+
+    def set_speed(self, i: int, vx: float, vy: float, va: float) -> None:
+        self.cmd[i] = (vx, vy, va)
+        self.control[i] = CONTROL_VELOCITY
+
+    def goto(self, i: int, x: float, y: float, a: float) -> None:
+        self.goal[i] = (x, y, a)
+        self.control[i] = CONTROL_POSITION
+
+    def set_odometry(self, i: int, x: float, y: float, a: float) -> None:
+        self.est[i] = (x, y, a)
+
+    def _position_control(self) -> None:
+        """Stage's GoTo controller turns goal poses into velocity commands."""
+        idx = np.nonzero(self.control == CONTROL_POSITION)[0]
+        for i in idx:
+            ex, ey = self.goal[i, 0] - self.est[i, 0], self.goal[i, 1] - self.est[i, 1]
+            ea = math.remainder(self.goal[i, 2] - self.est[i, 2], math.tau)
+            dist = math.hypot(ex, ey)
+            if self.drive[i] == DRIVES.index("omni"):
+                c, s = math.cos(self.est[i, 2]), math.sin(self.est[i, 2])
+                vx = float(np.clip(ex * c + ey * s, -GOTO_MAX_SPEED_X, GOTO_MAX_SPEED_X))
+                vy = float(np.clip(-ex * s + ey * c, -GOTO_MAX_SPEED_Y, GOTO_MAX_SPEED_Y))
+                va = float(np.clip(ea, -GOTO_MAX_SPEED_A, GOTO_MAX_SPEED_A))
+            elif dist > GOTO_CLOSE_ENOUGH:
+                bearing = math.remainder(math.atan2(ey, ex) - self.est[i, 2], math.tau)
+                va = float(np.clip(bearing, -GOTO_MAX_SPEED_A, GOTO_MAX_SPEED_A))
+                vx = min(dist, GOTO_MAX_SPEED_X) if abs(bearing) < GOTO_HEADING_TOLERANCE else 0.0
+                vy = 0.0
+            else:
+                vx, vy = 0.0, 0.0
+                va = float(np.clip(ea, -GOTO_MAX_SPEED_A, GOTO_MAX_SPEED_A))
+            self.cmd[i] = (vx, vy, va)
+
+    def propose(self, poses: np.ndarray, dt: float) -> np.ndarray:
+        """Velocities for this step and the poses (N, 3) they lead to, collisions ignored."""
+        if np.any(self.control == CONTROL_POSITION):
+            self._position_control()
+        v = self.cmd.copy()
+        diff = self.drive == DRIVES.index("diff")
+        car = self.drive == DRIVES.index("car")
+        v[diff, 1] = 0.0
+        if np.any(car):
+            speed, steer = self.cmd[car, 0], self.cmd[car, 2]
+            v[car, 0] = speed * np.cos(steer)
+            v[car, 1] = 0.0
+            v[car, 2] = speed * np.sin(steer) / self.wheelbase[car]
+        np.clip(v, self.vmin, self.vmax, out=v)
+        self.vel = v
+        d = v * dt
+        c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
+        out = np.empty_like(poses)
+        out[:, 0] = poses[:, 0] + d[:, 0] * c - d[:, 1] * s
+        out[:, 1] = poses[:, 1] + d[:, 0] * s + d[:, 1] * c
+        out[:, 2] = np.arctan2(np.sin(poses[:, 2] + d[:, 2]), np.cos(poses[:, 2] + d[:, 2]))
+        return out
+
+    def localize(self, poses: np.ndarray, dt: float) -> None:
+        """Update the pose estimate after the move (Stage's odometry integration)."""
+        gps = ~self.odom
+        self.est[gps] = poses[gps]
+        if np.any(self.odom):
+            o = self.odom
+            d = self.vel[o] * dt * (1.0 + self.odom_err[o])
+            a = np.arctan2(np.sin(self.est[o, 2] + d[:, 2]), np.cos(self.est[o, 2] + d[:, 2]))
+            c, s = np.cos(a), np.sin(a)
+            self.est[o, 0] += d[:, 0] * c - d[:, 1] * s
+            self.est[o, 1] += d[:, 0] * s + d[:, 1] * c
+            self.est[o, 2] = a

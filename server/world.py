@@ -1,0 +1,325 @@
+"""World: models built from a world file, time stepped, collisions counted, episodes judged.
+
+Pure simulation: no transport, no drawing, no printing. One step is one ``interval_sim``:
+every position model's command becomes a proposed pose, the physics refuses moves that overlap
+an obstacle (the robot stalls; a collision is counted when a stall begins), odometry is
+integrated, and the episode is judged (a robot reached a goal zone, or ``quit_time`` passed).
+Every random choice comes from one seed through :meth:`World.reset`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import geometry, worldfile
+from .models.model import Model, default_name, load_model
+from .models.position import PositionArray, PositionModel, load_position
+from .models.ranger import RangerModel, load_ranger
+from .physics import MoverPart, Physics, StaticPart
+from .worldfile import Entity, WorldFile, WorldFileError
+
+#: Stage's world defaults (libstage/world.cc).
+DEFAULT_INTERVAL_SIM_MS = 100.0
+DEFAULT_RESOLUTION = 0.02
+#: Kinds zenstage simulates beyond the plain model.
+SIMULATED_KINDS = ("model", "position", "ranger", "blobfinder", "camera")
+#: Top-level properties Stage's GUI or its legacy formats read; zenstage reads and ignores them.
+IGNORED_WORLD_PROPS = (
+    "paused",
+    "show_clock",
+    "show_clock_interval",
+    "confirm_on_quit",
+    "interval_real",
+    "gui_disable",
+    "threads",
+)
+
+RUNNING = "running"
+GOAL = "goal"
+TIMEOUT = "timeout"
+
+
+@dataclass
+class Episode:
+    """What the current episode has come to."""
+
+    status: str = RUNNING
+    robot: str | None = None  # the robot that reached a goal
+    time: float | None = None  # sim time when it ended (s)
+    collisions: dict[str, int] = field(default_factory=dict)
+
+
+class World:
+    """A simulated Stage world. Build with :func:`load` or ``World(WorldFile)``."""
+
+    def __init__(self, wf: WorldFile, seed: int = 0) -> None:
+        self.wf = wf
+        w = wf.world
+        self.path = wf.path
+        self.name = w.read_string("name", os.path.splitext(os.path.basename(wf.path))[0])
+        self.interval_sim = w.read_float("interval_sim", DEFAULT_INTERVAL_SIM_MS) / 1000.0
+        if self.interval_sim <= 0:
+            raise WorldFileError(w.where("interval_sim"), "interval_sim must be positive (ms)")
+        self.quit_time = w.read_float("quit_time", 0.0)
+        self.resolution = w.read_length("resolution", DEFAULT_RESOLUTION)
+        if self.resolution <= 0:
+            raise WorldFileError(w.where("resolution"), "resolution must be positive (m)")
+        self.speedup = w.read_float("speedup", 1.0)
+        self.threads = w.read_int("threads", 1)
+        w.touch(*IGNORED_WORLD_PROPS, "size")
+        self.window: dict[str, object] = {}
+
+        self.models: list[Model] = []
+        self.by_name: dict[str, Model] = {}
+        self._counts: dict = {}
+        for e in w.children:
+            if e.kind == "window":
+                for p in e.props.values():
+                    p.used = True
+                    self.window[p.name] = [v.value for v in p.values]
+                continue
+            if e.kind in ("block", "sensor"):
+                raise WorldFileError(e.loc, f"'{e.kind}' must be inside a model")
+            self._build(e, None)
+        wf.report_unused()
+
+        self.positions: list[PositionModel] = []
+        for m in self.models:
+            if not isinstance(m, PositionModel):
+                continue
+            carrier = self.root_mover(m)
+            if carrier is not m:
+                self.wf.warn(
+                    m.entity.loc,
+                    f'position model "{m.name}" is carried by "{carrier.name}"; '
+                    "its drive is ignored",
+                )
+                continue
+            self.positions.append(m)
+        self.robots: dict[str, PositionModel] = {m.name: m for m in self.positions}
+        self.drive = PositionArray(self.positions)
+        self._init_poses = np.array([m.pose2d for m in self.positions], dtype=float).reshape(-1, 3)
+        self.goals = [(m, self._goal_polygon(m)) for m in self.models if m.goal]
+        self._build_physics()
+        self.reset(seed)
+
+    # -- construction ---------------------------------------------------------------------
+    def _build(self, e: Entity, parent: Model | None) -> Model:
+        kind = e.kind
+        if kind not in SIMULATED_KINDS:
+            self.wf.warn(
+                e.loc, f"model type '{kind}' is not simulated by zenstage; loaded as a plain model"
+            )
+        name = e.read_string("name", "") or default_name(parent, kind, self._counts)
+        if name in self.by_name:
+            raise WorldFileError(e.where("name"), f'duplicate model name "{name}"')
+        if kind == "position":
+            m: Model = load_model(e, parent, name, PositionModel)
+            load_position(e, m)
+        elif kind == "ranger":
+            m = load_model(e, parent, name, RangerModel)
+            load_ranger(e, m)
+        else:
+            m = load_model(e, parent, name)
+        m.index = len(self.models)
+        self.models.append(m)
+        self.by_name[name] = m
+        if parent is not None:
+            parent.children.append(m)
+        for c in e.children:
+            if c.kind in ("block", "sensor"):
+                if c.kind == "sensor" and kind != "ranger":
+                    raise WorldFileError(c.loc, f"a sensor must be inside a ranger, not a {kind}")
+                continue
+            if c.kind == "window":
+                raise WorldFileError(c.loc, "'window' must be at the top level")
+            self._build(c, m)
+        return m
+
+    def root_mover(self, m: Model) -> PositionModel | None:
+        """The top-most position model carrying ``m`` (itself if none above), or None."""
+        top, node = None, m
+        while node is not None:
+            if isinstance(node, PositionModel):
+                top = node
+            node = node.parent
+        return top
+
+    def frame(self, m: Model) -> tuple[tuple[float, float, float], float]:
+        """Pose of ``m`` in its root mover's frame (the world's if static) and its base height.
+
+        Heights stack as in Stage: a child stands on its parent's top when the parent has
+        ``stack_children 1`` (the default).
+        """
+        root = self.root_mover(m)
+        chain, node = [], m
+        while node is not None and node is not root:
+            chain.append(node)
+            node = node.parent
+        pose = (0.0, 0.0, 0.0)
+        for c in reversed(chain):
+            pose = geometry.compose(pose, c.pose2d)
+        z, node = 0.0, m
+        while node is not None:
+            z += node.pose[2]
+            if node.parent is not None and node.parent.stack_children:
+                z += node.parent.size[2]
+            node = node.parent
+        return pose, z
+
+    def _goal_polygon(self, m: Model) -> list[np.ndarray]:
+        pose, _ = self.frame(m)
+        polys = [b.points for b in m.blocks] or [
+            geometry.rect(m.origin[0], m.origin[1], *m.size[:2])
+        ]
+        return [geometry.transform_points(p, pose) for p in polys]
+
+    def _build_physics(self) -> None:
+        static: list[StaticPart] = []
+        movers: list[list[MoverPart]] = [[] for _ in self.positions]
+        for m in self.models:
+            if not m.has_body or not m.obstacle_return:
+                continue
+            pose, z = self.frame(m)
+            root = self.root_mover(m)
+            blocks_z = [(b.zmin, b.zmax) for b in m.blocks] or [(0.0, m.size[2])]
+            z0, z1 = z + min(b[0] for b in blocks_z), z + max(b[1] for b in blocks_z)
+            if len(m.segments):
+                z1 = max(z1, z + m.size[2])
+            if root is None:
+                edges = m.body_edges()
+                a = geometry.transform_points(edges[:, :2], pose)
+                b = geometry.transform_points(edges[:, 2:], pose)
+                static.append(StaticPart(m.index, np.hstack([a, b]), z0, z1))
+            else:
+                polys = [geometry.transform_points(b.points, pose) for b in m.blocks]
+                seg = m.segments
+                if len(seg):
+                    seg = np.hstack(
+                        [
+                            geometry.transform_points(seg[:, :2], pose),
+                            geometry.transform_points(seg[:, 2:], pose),
+                        ]
+                    )
+                movers[root.slot].append(MoverPart(m.index, polys, seg, z0, z1))
+        active = [m.obstacle_return for m in self.positions]
+        extent = [min(m.size[0], m.size[1]) for m in self.positions]
+        self.static_parts = static
+        self.physics = Physics(static, movers, active, np.array(extent), self.resolution)
+        self.physics.attach()
+
+    # -- state ----------------------------------------------------------------------------
+    def reset(self, seed: int = 0) -> None:
+        """Back to the initial world; every random stream restarts from ``seed``."""
+        self.seed = int(seed)
+        ss = np.random.SeedSequence(self.seed)
+        self.rngs = [np.random.default_rng(s) for s in ss.spawn(len(self.models))]
+        self.step_count = 0
+        self.time = 0.0
+        # Current robot poses live here, one row per position model (x, y, heading); a
+        # position model's own ``pose`` stays the world file's start pose.
+        self.poses = self._init_poses.copy()
+        self.drive.reset(self.poses, [self.rngs[m.index] for m in self.positions])
+        self.episode = Episode(collisions={m.name: 0 for m in self.positions})
+
+    def robot(self, name: str) -> PositionModel:
+        """The position model called ``name``; a KeyError lists the known robots."""
+        try:
+            return self.robots[name]
+        except KeyError:
+            known = ", ".join(sorted(self.robots)) or "none"
+            raise KeyError(f'unknown robot "{name}" (known: {known})') from None
+
+    def set_speed(self, name: str, vx: float, vy: float = 0.0, va: float = 0.0) -> None:
+        self.drive.set_speed(self.robot(name).slot, vx, vy, va)
+
+    def goto(self, name: str, x: float, y: float, a: float) -> None:
+        self.drive.goto(self.robot(name).slot, x, y, a)
+
+    def set_pose(self, name: str, x: float, y: float, a: float) -> None:
+        """Teleport a robot (Player's SimulationProxy::SetPose2d); no collision test."""
+        i = self.robot(name).slot
+        self.poses[i] = (x, y, float(geometry.normalize_angle(a)))
+
+    @property
+    def done(self) -> bool:
+        return self.episode.status != RUNNING
+
+    def step(self) -> None:
+        """Advance one ``interval_sim``. Does nothing once the episode has ended."""
+        if self.done:
+            return
+        dt = self.interval_sim
+        proposed = self.drive.propose(self.poses, dt)
+        poses, stalled = self.physics.move(self.poses, proposed)
+        began = stalled & ~self.drive.stall
+        self.drive.collisions += began
+        self.drive.stall = stalled
+        self.poses = poses
+        self.drive.localize(poses, dt)
+        self.step_count += 1
+        self.time = self.step_count * dt
+        if began.any():
+            for i in np.nonzero(began)[0]:
+                self.episode.collisions[self.positions[i].name] += 1
+        self._judge()
+
+    def _judge(self) -> None:
+        if self.goals and len(self.poses):
+            for _goal, polys in self.goals:
+                for poly in polys:
+                    inside = geometry.points_in_polygon(self.poses[:, :2], poly)
+                    if inside.any():
+                        i = int(np.nonzero(inside)[0][0])
+                        self.episode.status = GOAL
+                        self.episode.robot = self.positions[i].name
+                        self.episode.time = self.time
+                        return
+        if self.quit_time > 0 and self.time >= self.quit_time - 1e-9:
+            self.episode.status = TIMEOUT
+            self.episode.time = self.time
+
+    def state_hash(self) -> str:
+        """SHA-256 of every robot pose, estimate, stall and collision count (bit-exact)."""
+        h = hashlib.sha256()
+        h.update(np.ascontiguousarray(self.poses, dtype=np.float64).tobytes())
+        h.update(np.ascontiguousarray(self.drive.est, dtype=np.float64).tobytes())
+        h.update(self.drive.stall.tobytes())
+        h.update(self.drive.collisions.tobytes())
+        return h.hexdigest()
+
+    def global_pose(self, m: Model) -> tuple[float, float, float]:
+        """Where ``m`` is now in world coordinates (x, y, heading)."""
+        pose, _ = self.frame(m)
+        root = self.root_mover(m)
+        if root is None:
+            return pose
+        rp = tuple(self.poses[root.slot])
+        return geometry.compose(rp, pose) if m is not root else rp
+
+    def bounds(self) -> tuple[float, float, float, float]:
+        """(xmin, ymin, xmax, ymax) of everything in the world, for drawing."""
+        pts = [p.edges[:, :2] for p in self.static_parts] + [
+            p.edges[:, 2:] for p in self.static_parts
+        ]
+        for m in self.models:
+            if self.root_mover(m) is None and m.has_body:
+                pose, _ = self.frame(m)
+                pts.append(geometry.transform_points(m.body_edges()[:, :2], pose))
+        if len(self.poses):
+            pts.append(self.poses[:, :2])
+        for _, polys in self.goals:
+            pts.extend(polys)
+        if not pts:
+            return (-1.0, -1.0, 1.0, 1.0)
+        allp = np.vstack(pts)
+        return (*allp.min(axis=0), *allp.max(axis=0))
+
+
+def load(path: str, seed: int = 0) -> World:
+    """Load and build a world file. Raises WorldFileError with a one-line message."""
+    return World(worldfile.load(path), seed)

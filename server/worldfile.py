@@ -1,0 +1,523 @@
+"""Stage world-file syntax: text -> a tree of entities, every value tagged with file:line:col.
+
+This module knows only the syntax (Stage's ``libstage/worldfile.cc``): comments, ``include``,
+``define NEW PARENT ( ... )`` macros with inheritance chains, nested entities, tuples, quoted
+strings, indexed property names such as ``point[0]`` and the ``unit_length``/``unit_angle``
+conversions. What the properties *mean* is decided by ``server/world.py`` and ``server/models/``,
+which read them through the typed accessors of :class:`Entity`. Every read marks the property as
+used; whatever is never read is reported as a warning, as Stage does
+("property [x] is defined but not used").
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+
+#: Model types that Stage registers (libstage/typetable.cc) plus the entity kinds World::Load
+#: handles itself. A ``define`` must derive from one of these or from an earlier ``define``.
+STAGE_MODEL_TYPES = (
+    "model",
+    "actuator",
+    "blinkenlight",
+    "blobfinder",
+    "bumper",
+    "camera",
+    "fiducial",
+    "gripper",
+    "lightindicator",
+    "position",
+    "ranger",
+)
+STAGE_ENTITY_TYPES = (*STAGE_MODEL_TYPES, "block", "sensor", "window")
+
+UNIT_LENGTH_M = {"m": 1.0, "cm": 0.01, "mm": 0.001}
+UNIT_ANGLE_RAD = {"degrees": math.pi / 180.0, "radians": 1.0}
+
+
+@dataclass(frozen=True)
+class Loc:
+    """A position in a world file (1-based line and column)."""
+
+    path: str
+    line: int
+    col: int
+
+    def __str__(self) -> str:
+        return f"{self.path}:{self.line}:{self.col}"
+
+    @property
+    def file_line(self) -> str:
+        return f"{self.path}:{self.line}"
+
+
+class WorldFileError(Exception):
+    """A world file that cannot be loaded. ``str()`` is the one-line message users see."""
+
+    def __init__(self, loc: Loc | None, message: str) -> None:
+        self.loc = loc
+        self.message = message
+        super().__init__(f"{loc}: {message}" if loc else message)
+
+
+@dataclass(frozen=True)
+class Value:
+    """One scalar of a property: a float or a string, and where it was written."""
+
+    value: float | str
+    loc: Loc
+
+    @property
+    def is_number(self) -> bool:
+        return isinstance(self.value, float)
+
+
+@dataclass
+class Property:
+    """``name value`` or ``name [v0 v1 ...]``; ``tuple`` tells which form was written."""
+
+    name: str
+    values: list[Value]
+    loc: Loc
+    tuple: bool
+    used: bool = False
+
+
+@dataclass
+class Entity:
+    """One ``type ( ... )`` of the file after macro expansion.
+
+    ``kind`` is the built-in Stage type the chain of defines ends in (``position`` for a
+    ``pioneer2dx``), ``declared`` the name as written and ``chain`` every name from the written
+    one down to the built-in type. Properties of the macros come first and are overridden by
+    those written later, as Stage's textual macro expansion does.
+    """
+
+    kind: str
+    declared: str
+    chain: tuple[str, ...]
+    loc: Loc
+    wf: WorldFile
+    parent: Entity | None = None
+    props: dict[str, Property] = field(default_factory=dict)
+    children: list[Entity] = field(default_factory=list)
+
+    # -- lookup ---------------------------------------------------------------------------
+    def has(self, name: str) -> bool:
+        return name in self.props
+
+    def prop(self, name: str) -> Property | None:
+        p = self.props.get(name)
+        if p is not None:
+            p.used = True
+        return p
+
+    def touch(self, *names: str) -> None:
+        """Mark properties as read without using them (Stage GUI settings zenstage ignores)."""
+        for n in names:
+            if n in self.props:
+                self.props[n].used = True
+
+    def where(self, name: str) -> Loc:
+        p = self.props.get(name)
+        return p.loc if p else self.loc
+
+    # -- typed reads (defaults are in SI units: metres, radians) --------------------------
+    def _number(self, v: Value, name: str) -> float:
+        if not v.is_number:
+            raise WorldFileError(v.loc, f"expected a number for '{name}', got \"{v.value}\"")
+        return float(v.value)
+
+    def _scalar(self, name: str) -> Value | None:
+        p = self.prop(name)
+        if p is None:
+            return None
+        if len(p.values) != 1:
+            raise WorldFileError(p.loc, f"expected a single value for '{name}', got a tuple")
+        return p.values[0]
+
+    def read_float(self, name: str, default: float) -> float:
+        v = self._scalar(name)
+        return default if v is None else self._number(v, name)
+
+    def read_int(self, name: str, default: int) -> int:
+        v = self._scalar(name)
+        if v is None:
+            return default
+        x = self._number(v, name)
+        if x != int(x):
+            raise WorldFileError(v.loc, f"expected an integer for '{name}', got {x:g}")
+        return int(x)
+
+    def read_bool(self, name: str, default: bool) -> bool:
+        return self.read_float(name, 1.0 if default else 0.0) != 0.0
+
+    def read_length(self, name: str, default: float) -> float:
+        return self.read_float(name, default / self.wf.unit_length) * self.wf.unit_length
+
+    def read_angle(self, name: str, default: float) -> float:
+        return self.read_float(name, default / self.wf.unit_angle) * self.wf.unit_angle
+
+    def read_string(self, name: str, default: str) -> str:
+        v = self._scalar(name)
+        if v is None:
+            return default
+        if v.is_number:
+            raise WorldFileError(v.loc, f"expected a \"quoted string\" for '{name}'")
+        return str(v.value)
+
+    def read_tuple(self, name: str, fmt: str, default: tuple) -> tuple:
+        """Read a tuple; ``fmt`` gives each element's kind: ``f`` number, ``l`` length,
+        ``a`` angle, ``s`` string. Missing trailing elements keep their defaults (Stage)."""
+        p = self.prop(name)
+        if p is None:
+            return tuple(default)
+        if len(p.values) > len(fmt):
+            raise WorldFileError(
+                p.values[len(fmt)].loc,
+                f"too many values for '{name}': expected at most {len(fmt)}, got {len(p.values)}",
+            )
+        out = list(default)
+        for i, v in enumerate(p.values):
+            k = fmt[i]
+            if k == "s":
+                if v.is_number:
+                    raise WorldFileError(v.loc, f"expected a \"quoted string\" in '{name}'")
+                out[i] = str(v.value)
+                continue
+            x = self._number(v, name)
+            if k == "l":
+                x *= self.wf.unit_length
+            elif k == "a":
+                x *= self.wf.unit_angle
+            out[i] = x
+        return tuple(out)
+
+    def read_strings(self, name: str) -> list[str]:
+        p = self.prop(name)
+        if p is None:
+            return []
+        for v in p.values:
+            if v.is_number:
+                raise WorldFileError(v.loc, f"expected \"quoted strings\" in '{name}'")
+        return [str(v.value) for v in p.values]
+
+    def read_numbers(self, name: str) -> list[float]:
+        p = self.prop(name)
+        if p is None:
+            return []
+        return [self._number(v, name) for v in p.values]
+
+    def walk(self) -> Iterator[Entity]:
+        yield self
+        for c in self.children:
+            yield from c.walk()
+
+
+@dataclass
+class Warning_:
+    loc: Loc
+    message: str
+
+    def __str__(self) -> str:
+        return f"{self.loc.file_line}: warning: {self.message}"
+
+
+# ------------------------------------------------------------------------------------------
+# Lexer
+# ------------------------------------------------------------------------------------------
+_TOKEN = re.compile(
+    r"""
+    (?P<ws>[ \t\r\f\v]+)
+  | (?P<nl>\n)
+  | (?P<comment>\#[^\n]*)
+  | (?P<string>"[^"\n]*")
+  | (?P<badstring>"[^"\n]*)
+  | (?P<number>[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?(?![A-Za-z_]))
+  | (?P<word>[A-Za-z_][A-Za-z0-9_.\-]*(?:\[\d+\])?)
+  | (?P<punct>[()\[\]])
+    """,
+    re.VERBOSE,
+)
+
+
+@dataclass(frozen=True)
+class Token:
+    kind: str  # string | number | word | ( | ) | [ | ] | eof
+    text: str
+    loc: Loc
+
+
+def tokenize(text: str, path: str) -> list[Token]:
+    """Split a world file into tokens; an unexpected character is a WorldFileError."""
+    toks: list[Token] = []
+    line, line_start, pos = 1, 0, 0
+    n = len(text)
+    while pos < n:
+        m = _TOKEN.match(text, pos)
+        loc = Loc(path, line, pos - line_start + 1)
+        if m is None:
+            ch = text[pos]
+            raise WorldFileError(loc, f"unexpected character {ch!r}")
+        kind = m.lastgroup
+        s = m.group()
+        if kind == "nl":
+            line += 1
+            line_start = m.end()
+        elif kind == "badstring":
+            raise WorldFileError(loc, 'unterminated string (expected a closing ")')
+        elif kind == "string":
+            toks.append(Token("string", s[1:-1], loc))
+        elif kind == "number":
+            toks.append(Token("number", s, loc))
+        elif kind == "word":
+            toks.append(Token("word", s, loc))
+        elif kind == "punct":
+            toks.append(Token(s, s, loc))
+        pos = m.end()
+    toks.append(Token("eof", "", Loc(path, line, pos - line_start + 1)))
+    return toks
+
+
+# ------------------------------------------------------------------------------------------
+# Parser: tokens -> raw statements; macros are kept raw and expanded when instantiated.
+# ------------------------------------------------------------------------------------------
+@dataclass
+class _RawEntity:
+    type_name: str
+    loc: Loc
+    props: list[Property]
+    children: list[_RawEntity]
+
+
+@dataclass
+class _Macro:
+    name: str
+    parent: str
+    loc: Loc
+    body: _RawEntity
+
+
+class _Parser:
+    def __init__(self, wf: WorldFile) -> None:
+        self.wf = wf
+
+    def parse_file(self, path: str, stack: tuple[str, ...], top: _RawEntity) -> None:
+        real = os.path.realpath(path)
+        try:
+            with open(path, encoding="utf-8", errors="replace") as f:
+                text = f.read()
+        except OSError as e:
+            raise WorldFileError(None, f"{path}: cannot read world file: {e.strerror}") from None
+        self.wf.files.append(path)
+        toks = tokenize(text, path)
+        i = 0
+        while toks[i].kind != "eof":
+            t = toks[i]
+            if t.kind == "word" and t.text == "include":
+                i = self._include(toks, i, path, stack + (real,), top)
+            elif t.kind == "word" and t.text == "define":
+                i = self._define(toks, i)
+            elif t.kind == "word":
+                i = self._statement(toks, i, top)
+            else:
+                raise WorldFileError(t.loc, self._expected("a property name or a model type", t))
+
+    @staticmethod
+    def _expected(what: str, t: Token) -> str:
+        got = "end of file" if t.kind == "eof" else f"'{t.text}'"
+        if t.kind == "string":
+            got = f'"{t.text}"'
+        return f"expected {what}, got {got}"
+
+    def _include(self, toks, i, path, stack, top) -> int:
+        t = toks[i + 1]
+        if t.kind != "string":
+            raise WorldFileError(t.loc, self._expected('a "file name" after include', t))
+        inc = os.path.join(os.path.dirname(path), t.text)
+        real = os.path.realpath(inc)
+        if real in stack:
+            chain = " -> ".join(os.path.basename(s) for s in (*stack, real))
+            raise WorldFileError(t.loc, f'include cycle: "{t.text}" ({chain})')
+        if not os.path.isfile(inc):
+            raise WorldFileError(t.loc, f'cannot open include file "{t.text}" (looked for {inc})')
+        self.parse_file(inc, stack, top)
+        return i + 2
+
+    def _define(self, toks, i) -> int:
+        name, parent = toks[i + 1], toks[i + 2]
+        if name.kind != "word":
+            raise WorldFileError(name.loc, self._expected("a new type name after define", name))
+        if parent.kind != "word":
+            raise WorldFileError(parent.loc, self._expected("a parent type after define", parent))
+        if parent.text not in STAGE_ENTITY_TYPES and parent.text not in self.wf.macros:
+            raise WorldFileError(
+                parent.loc,
+                f"unknown parent type '{parent.text}' in define {name.text} "
+                f"(expected a Stage model type or an earlier define)",
+            )
+        if name.text in STAGE_ENTITY_TYPES:
+            raise WorldFileError(name.loc, f"cannot redefine built-in type '{name.text}'")
+        op = toks[i + 3]
+        if op.kind != "(":
+            raise WorldFileError(op.loc, self._expected(f"'(' after define {name.text}", op))
+        body = _RawEntity(parent.text, name.loc, [], [])
+        j = self._body(toks, i + 4, body)
+        old = self.wf.macros.get(name.text)
+        if old is not None and old.loc != name.loc:
+            self.wf.warn(name.loc, f"define {name.text} replaces the one at {old.loc.file_line}")
+        self.wf.macros[name.text] = _Macro(name.text, parent.text, name.loc, body)
+        return j
+
+    def _value(self, toks, i, name: Token) -> tuple[list[Value], bool, int]:
+        t = toks[i]
+        if t.kind == "number":
+            return [Value(float(t.text), t.loc)], False, i + 1
+        if t.kind == "string":
+            return [Value(t.text, t.loc)], False, i + 1
+        if t.kind == "[":
+            vals: list[Value] = []
+            j = i + 1
+            while True:
+                u = toks[j]
+                if u.kind == "]":
+                    return vals, True, j + 1
+                if u.kind == "number":
+                    vals.append(Value(float(u.text), u.loc))
+                elif u.kind == "string":
+                    vals.append(Value(u.text, u.loc))
+                else:
+                    raise WorldFileError(
+                        u.loc,
+                        self._expected(f"a number, a \"string\" or ']' in tuple '{name.text}'", u),
+                    )
+                j += 1
+        raise WorldFileError(
+            t.loc, self._expected(f"a number, a \"string\" or a [tuple] after '{name.text}'", t)
+        )
+
+    def _statement(self, toks, i, into: _RawEntity) -> int:
+        """``word ( body )`` (a child entity) or ``word value`` (a property)."""
+        name = toks[i]
+        nxt = toks[i + 1]
+        if nxt.kind == "(":
+            if name.text in ("include", "define"):
+                raise WorldFileError(name.loc, f"'{name.text}' is only allowed at the top level")
+            child = _RawEntity(name.text, name.loc, [], [])
+            j = self._body(toks, i + 2, child)
+            into.children.append(child)
+            return j
+        vals, is_tuple, j = self._value(toks, i + 1, name)
+        into.props.append(Property(name.text, vals, name.loc, is_tuple))
+        return j
+
+    def _body(self, toks, i, into: _RawEntity) -> int:
+        while True:
+            t = toks[i]
+            if t.kind == ")":
+                return i + 1
+            if t.kind == "eof":
+                raise WorldFileError(
+                    t.loc, f"expected ')' to close '{into.type_name}' opened at {into.loc}"
+                )
+            if t.kind != "word":
+                raise WorldFileError(t.loc, self._expected("a property name, a model or ')'", t))
+            if t.text in ("include", "define"):
+                raise WorldFileError(t.loc, f"'{t.text}' is only allowed at the top level")
+            i = self._statement(toks, i, into)
+
+
+# ------------------------------------------------------------------------------------------
+# The loaded file
+# ------------------------------------------------------------------------------------------
+class WorldFile:
+    """A parsed world file: ``world`` (entity 0, top-level properties) and its model tree."""
+
+    def __init__(self, path: str) -> None:
+        self.path = path
+        self.files: list[str] = []
+        self.macros: dict[str, _Macro] = {}
+        self.warnings: list[Warning_] = []
+        self._warned: set[tuple[Loc, str]] = set()
+        self.unit_length = 1.0
+        self.unit_angle = UNIT_ANGLE_RAD["degrees"]
+        raw = _RawEntity("world", Loc(path, 1, 1), [], [])
+        _Parser(self).parse_file(path, (), raw)
+        self.world = Entity("world", "world", ("world",), raw.loc, self)
+        self._apply_props(self.world, raw.props)
+        self._read_units()
+        for rc in raw.children:
+            self.world.children.append(self._instantiate(rc, self.world))
+
+    # -- warnings ------------------------------------------------------------------------
+    def warn(self, loc: Loc, message: str) -> None:
+        key = (loc, message)
+        if key not in self._warned:
+            self._warned.add(key)
+            self.warnings.append(Warning_(loc, message))
+
+    def report_unused(self) -> None:
+        """Warn for every property nobody read (call after the world is built)."""
+        for e in self.world.walk():
+            for p in e.props.values():
+                if not p.used:
+                    self.warn(p.loc, f"property [{p.name}] is defined but not used")
+
+    # -- building ------------------------------------------------------------------------
+    def _read_units(self) -> None:
+        w = self.world
+        ul = w.read_string("unit_length", "m")
+        if ul not in UNIT_LENGTH_M:
+            raise WorldFileError(
+                w.where("unit_length"), f'unit_length must be "m", "cm" or "mm", got "{ul}"'
+            )
+        ua = w.read_string("unit_angle", "degrees")
+        if ua not in UNIT_ANGLE_RAD:
+            raise WorldFileError(
+                w.where("unit_angle"), f'unit_angle must be "degrees" or "radians", got "{ua}"'
+            )
+        self.unit_length = UNIT_LENGTH_M[ul]
+        self.unit_angle = UNIT_ANGLE_RAD[ua]
+
+    @staticmethod
+    def _apply_props(e: Entity, props: list[Property]) -> None:
+        for p in props:
+            e.props[p.name] = Property(p.name, list(p.values), p.loc, p.tuple)
+
+    def _chain(self, type_name: str) -> list[_Macro]:
+        """The macros from ``type_name`` down to its built-in type (derived first)."""
+        out: list[_Macro] = []
+        t = type_name
+        while t in self.macros:
+            m = self.macros[t]
+            out.append(m)
+            t = m.parent
+        return out
+
+    def _instantiate(self, raw: _RawEntity, parent: Entity) -> Entity:
+        macros = self._chain(raw.type_name)
+        base = macros[-1].parent if macros else raw.type_name
+        chain = (raw.type_name, *(m.parent for m in macros))
+        kind = base
+        if base not in STAGE_ENTITY_TYPES:
+            self.warn(raw.loc, f"unknown model type '{base}'; loaded as a plain model (no device)")
+            kind = "model"
+        e = Entity(kind, raw.type_name, chain, raw.loc, self, parent)
+        # ancestors first so that derived defines and the instance override them
+        for m in reversed(macros):
+            self._apply_props(e, m.body.props)
+        self._apply_props(e, raw.props)
+        for m in reversed(macros):
+            for rc in m.body.children:
+                e.children.append(self._instantiate(rc, e))
+        for rc in raw.children:
+            e.children.append(self._instantiate(rc, e))
+        return e
+
+
+def load(path: str) -> WorldFile:
+    """Parse ``path`` (and its includes). Raises :class:`WorldFileError` on bad syntax."""
+    return WorldFile(path)

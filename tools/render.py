@@ -1,0 +1,132 @@
+"""Pictures of a world: walls, models in their colours, robots with a nose, goal zones, trails.
+
+Drawing lives here, never in the simulation. ``draw_world`` puts a world on a matplotlib axes
+(so trails and experiment figures can reuse it); ``render`` writes a PNG.
+"""
+
+from __future__ import annotations
+
+import math
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.collections import LineCollection  # noqa: E402
+from matplotlib.patches import Polygon  # noqa: E402
+
+from ..server import geometry  # noqa: E402
+from ..server.world import World  # noqa: E402
+
+GOAL_COLOR = (0.1, 0.7, 0.2)
+
+
+def _nice_length(span: float) -> float:
+    """A round scale-bar length of about a fifth of the span (1, 2 or 5 times 10^k)."""
+    target = span / 5.0
+    k = 10 ** math.floor(math.log10(target))
+    for f in (1, 2, 5, 10):
+        if f * k >= target * 0.7:
+            return f * k
+    return 10 * k
+
+
+def draw_world(ax, world: World, robots: bool = True) -> tuple[float, float, float, float]:
+    """Draw the world's static models, goals and (optionally) robots; returns the view box."""
+    x0, y0, x1, y1 = world.bounds()
+    pad = 0.03 * max(x1 - x0, y1 - y0, 1.0)
+    box = (x0 - pad, y0 - pad, x1 + pad, y1 + pad)
+    ax.set_facecolor("white")
+    for m in world.models:
+        if world.root_mover(m) is not None or m.goal:
+            continue
+        pose, _ = world.frame(m)
+        rgb = m.color[:3]
+        if m.bitmap_mask is not None and abs(pose[2]) < 1e-9:
+            ex = m.bitmap_extent
+            ax.imshow(
+                np.where(m.bitmap_mask[..., None], np.array(rgb), 1.0),
+                origin="lower",
+                extent=(pose[0] + ex[0], pose[0] + ex[2], pose[1] + ex[1], pose[1] + ex[3]),
+                interpolation="nearest",
+                zorder=1,
+            )
+        elif len(m.segments):
+            seg = m.segments
+            a = geometry.transform_points(seg[:, :2], pose)
+            b = geometry.transform_points(seg[:, 2:], pose)
+            ax.add_collection(
+                LineCollection(np.stack([a, b], axis=1), colors=[rgb], linewidths=1.0, zorder=2)
+            )
+        if m.boundary and m.bitmap_mask is not None:
+            edges = m.segments[-4:]
+            a = geometry.transform_points(edges[:, :2], pose)
+            b = geometry.transform_points(edges[:, 2:], pose)
+            ax.add_collection(LineCollection(np.stack([a, b], axis=1), colors=[rgb], zorder=2))
+        for blk in m.blocks:
+            c = blk.color or m.color
+            pts = geometry.transform_points(blk.points, pose)
+            ax.add_patch(Polygon(pts, closed=True, fc=c[:3], ec="black", lw=0.5, alpha=c[3], zorder=3))
+    for m, polys in world.goals:
+        for poly in polys:
+            ax.add_patch(
+                Polygon(poly, closed=True, fc=(*GOAL_COLOR, 0.25), ec=GOAL_COLOR, lw=1.5, hatch="//", zorder=2)
+            )
+        c = np.vstack(polys).mean(axis=0)
+        ax.text(c[0], c[1], f"goal\n{m.name}", ha="center", va="center", fontsize=7, color="darkgreen", zorder=4)
+    if robots:
+        for r in world.positions:
+            draw_robot(ax, world, r)
+    ax.set_xlim(box[0], box[2])
+    ax.set_ylim(box[1], box[3])
+    ax.set_aspect("equal")
+    return box
+
+
+def draw_robot(ax, world: World, robot, pose=None) -> None:
+    """A robot's body (and its children's) at ``pose`` (default: now), with a nose and name."""
+    rp = tuple(world.poses[robot.slot]) if pose is None else pose
+    parts = [robot] + robot.descendants()
+    for m in parts:
+        rel, _ = world.frame(m)
+        p = geometry.compose(rp, rel) if m is not robot else rp
+        for blk in m.blocks:
+            c = blk.color or m.color
+            pts = geometry.transform_points(blk.points, p)
+            ax.add_patch(Polygon(pts, closed=True, fc=c[:3], ec="black", lw=0.6, zorder=5))
+    reach = max(float(robot.size[0]) / 2 + abs(float(robot.origin[0])), 0.05)
+    nose = (rp[0] + reach * math.cos(rp[2]), rp[1] + reach * math.sin(rp[2]))
+    ax.plot([rp[0], nose[0]], [rp[1], nose[1]], color="black", lw=1.2, zorder=6)
+    ax.annotate(robot.name, (rp[0], rp[1]), xytext=(6, 6), textcoords="offset points", fontsize=7, zorder=7)
+
+
+def draw_scale_bar(ax, box) -> None:
+    span = box[2] - box[0]
+    length = _nice_length(span)
+    x = box[0] + 0.04 * span
+    y = box[1] + 0.04 * (box[3] - box[1])
+    ax.plot([x, x + length], [y, y], color="black", lw=3, solid_capstyle="butt", zorder=8)
+    label = f"{length:g} m" if length >= 1 else f"{length * 100:g} cm"
+    ax.text(x + length / 2, y, label, ha="center", va="bottom", fontsize=8, zorder=8)
+
+
+def figure_for(box, size_in: float = 7.0):
+    w, h = box[2] - box[0], box[3] - box[1]
+    aspect = h / w if w > 0 else 1.0
+    fig, ax = plt.subplots(figsize=(size_in, max(2.0, size_in * aspect)))
+    return fig, ax
+
+
+def render(world: World, out: str, title: str | None = None, dpi: int = 120) -> None:
+    """Write a PNG of the world as it is now."""
+    box = world.bounds()
+    fig, ax = figure_for(box)
+    box = draw_world(ax, world)
+    draw_scale_bar(ax, box)
+    ax.set_title(title or f"{world.name}  (t = {world.time:.1f} s)", fontsize=10)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    fig.tight_layout()
+    fig.savefig(out, dpi=dpi)
+    plt.close(fig)
