@@ -15,7 +15,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import geometry, worldfile
+from . import geometry, placement, worldfile
+from .models.blobfinder import BlobfinderModel, load_blobfinder
+from .models.camera import CameraModel, load_camera
 from .models.model import Model, default_name, load_model
 from .models.position import PositionArray, PositionModel, load_position
 from .models.ranger import RangerModel, load_ranger
@@ -37,6 +39,9 @@ IGNORED_WORLD_PROPS = (
     "gui_disable",
     "threads",
 )
+
+#: Chosen: default gap (m) between models re-placed by ``place_random``.
+DEFAULT_PLACE_CLEARANCE = 0.3
 
 RUNNING = "running"
 GOAL = "goal"
@@ -70,11 +75,13 @@ class World:
             raise WorldFileError(w.where("resolution"), "resolution must be positive (m)")
         self.speedup = w.read_float("speedup", 1.0)
         self.threads = w.read_int("threads", 1)
+        self.place_clearance = w.read_length("place_clearance", DEFAULT_PLACE_CLEARANCE)
         w.touch(*IGNORED_WORLD_PROPS, "size")
         self.window: dict[str, object] = {}
 
         self.models: list[Model] = []
         self.by_name: dict[str, Model] = {}
+        self.place_boxes: dict[int, tuple[float, float, float, float]] = {}
         self._counts: dict = {}
         for e in w.children:
             if e.kind == "window":
@@ -102,7 +109,6 @@ class World:
             self.positions.append(m)
         self.robots: dict[str, PositionModel] = {m.name: m for m in self.positions}
         self.drive = PositionArray(self.positions)
-        self._init_poses = np.array([m.pose2d for m in self.positions], dtype=float).reshape(-1, 3)
         self.goals = [(m, self._goal_polygon(m)) for m in self.models if m.goal]
         self._build_physics()
         self.reset(seed)
@@ -123,8 +129,26 @@ class World:
         elif kind == "ranger":
             m = load_model(e, parent, name, RangerModel)
             load_ranger(e, m)
+        elif kind == "blobfinder":
+            m = load_model(e, parent, name, BlobfinderModel)
+            load_blobfinder(e, m)
+        elif kind == "camera":
+            m = load_model(e, parent, name, CameraModel)
+            load_camera(e, m)
         else:
             m = load_model(e, parent, name)
+        if e.has("place_random"):
+            if parent is not None:
+                raise WorldFileError(
+                    e.where("place_random"), "place_random is only for top-level models"
+                )
+            box = e.read_tuple("place_random", "llll", (0.0, 0.0, 0.0, 0.0))
+            if box[0] > box[2] or box[1] > box[3]:
+                raise WorldFileError(
+                    e.where("place_random"),
+                    "place_random must be [xmin ymin xmax ymax] with min <= max",
+                )
+            self.place_boxes[len(self.models)] = box
         m.index = len(self.models)
         self.models.append(m)
         self.by_name[name] = m
@@ -216,15 +240,73 @@ class World:
     def reset(self, seed: int = 0) -> None:
         """Back to the initial world; every random stream restarts from ``seed``."""
         self.seed = int(seed)
-        ss = np.random.SeedSequence(self.seed)
-        self.rngs = [np.random.default_rng(s) for s in ss.spawn(len(self.models))]
+        streams = np.random.SeedSequence(self.seed).spawn(len(self.models) + 1)
+        self.rngs = [np.random.default_rng(s) for s in streams[:-1]]
         self.step_count = 0
         self.time = 0.0
+        if self.place_boxes:
+            self._replace(np.random.default_rng(streams[-1]))
         # Current robot poses live here, one row per position model (x, y, heading); a
-        # position model's own ``pose`` stays the world file's start pose.
-        self.poses = self._init_poses.copy()
+        # position model's own ``pose`` is its start pose for this episode.
+        self.poses = np.array([m.pose2d for m in self.positions], dtype=float).reshape(-1, 3)
         self.drive.reset(self.poses, [self.rngs[m.index] for m in self.positions])
         self.episode = Episode(collisions={m.name: 0 for m in self.positions})
+
+    def _relative_pose(self, m: Model, ancestor: Model) -> tuple[float, float, float]:
+        chain, node = [], m
+        while node is not ancestor:
+            chain.append(node)
+            node = node.parent
+        pose = (0.0, 0.0, 0.0)
+        for c in reversed(chain):
+            pose = geometry.compose(pose, c.pose2d)
+        return pose
+
+    def _replace(self, rng: np.random.Generator) -> None:
+        """Draw new poses for the ``place_random`` models and rebuild what depends on them."""
+        placed = set()
+        for idx in self.place_boxes:
+            placed |= {idx, *(d.index for d in self.models[idx].descendants())}
+        items = []
+        for idx, box in self.place_boxes.items():
+            m = self.models[idx]
+            polys, pts = [], [np.zeros((1, 2))]
+            for part in [m, *m.descendants()]:
+                rel = self._relative_pose(part, m)
+                for b in part.blocks:
+                    polys.append(geometry.transform_points(b.points, rel))
+                    pts.append(polys[-1])
+            if not polys:
+                polys = [geometry.rect(m.origin[0], m.origin[1], *m.size[:2])]
+                pts.append(polys[0])
+            radius = float(np.hypot(*np.vstack(pts).T).max())
+            items.append(placement.Placeable(idx, box, radius, polys, isinstance(m, PositionModel)))
+        fixed = [p.edges for p in self.static_parts if p.model_index not in placed]
+        goals = []
+        for g, polys in self.goals:
+            top = ([g, *g.ancestors()])[-1]
+            if top.index in placed:
+                rel = self._relative_pose(g, top)
+                base = [b.points for b in g.blocks] or [
+                    geometry.rect(g.origin[0], g.origin[1], *g.size[:2])
+                ]
+                goals.append((top.index, [geometry.transform_points(p, rel) for p in base]))
+            else:
+                goals.append((None, polys))
+        try:
+            poses = placement.place(
+                items,
+                np.vstack(fixed) if fixed else np.zeros((0, 4)),
+                goals,
+                self.place_clearance,
+                rng,
+            )
+        except placement.PlacementError as err:
+            raise WorldFileError(self.wf.world.where("place_clearance"), str(err)) from None
+        for idx, (x, y, a) in poses.items():
+            self.models[idx].pose[[0, 1, 3]] = (x, y, a)
+        self.goals = [(m, self._goal_polygon(m)) for m, _ in self.goals]
+        self._build_physics()
 
     def robot(self, name: str) -> PositionModel:
         """The position model called ``name``; a KeyError lists the known robots."""

@@ -67,14 +67,33 @@ def draw_world(ax, world: World, robots: bool = True) -> tuple[float, float, flo
         for blk in m.blocks:
             c = blk.color or m.color
             pts = geometry.transform_points(blk.points, pose)
-            ax.add_patch(Polygon(pts, closed=True, fc=c[:3], ec="black", lw=0.5, alpha=c[3], zorder=3))
+            ax.add_patch(
+                Polygon(pts, closed=True, fc=c[:3], ec="black", lw=0.5, alpha=c[3], zorder=3)
+            )
     for m, polys in world.goals:
         for poly in polys:
             ax.add_patch(
-                Polygon(poly, closed=True, fc=(*GOAL_COLOR, 0.25), ec=GOAL_COLOR, lw=1.5, hatch="//", zorder=2)
+                Polygon(
+                    poly,
+                    closed=True,
+                    fc=(*GOAL_COLOR, 0.25),
+                    ec=GOAL_COLOR,
+                    lw=1.5,
+                    hatch="//",
+                    zorder=2,
+                )
             )
         c = np.vstack(polys).mean(axis=0)
-        ax.text(c[0], c[1], f"goal\n{m.name}", ha="center", va="center", fontsize=7, color="darkgreen", zorder=4)
+        ax.text(
+            c[0],
+            c[1],
+            f"goal\n{m.name}",
+            ha="center",
+            va="center",
+            fontsize=7,
+            color="darkgreen",
+            zorder=4,
+        )
     if robots:
         for r in world.positions:
             draw_robot(ax, world, r)
@@ -98,7 +117,9 @@ def draw_robot(ax, world: World, robot, pose=None) -> None:
     reach = max(float(robot.size[0]) / 2 + abs(float(robot.origin[0])), 0.05)
     nose = (rp[0] + reach * math.cos(rp[2]), rp[1] + reach * math.sin(rp[2]))
     ax.plot([rp[0], nose[0]], [rp[1], nose[1]], color="black", lw=1.2, zorder=6)
-    ax.annotate(robot.name, (rp[0], rp[1]), xytext=(6, 6), textcoords="offset points", fontsize=7, zorder=7)
+    ax.annotate(
+        robot.name, (rp[0], rp[1]), xytext=(6, 6), textcoords="offset points", fontsize=7, zorder=7
+    )
 
 
 def draw_scale_bar(ax, box) -> None:

@@ -45,7 +45,30 @@ class PositionModel(Model):
     odom_error: tuple = DEFAULT_ODOM_ERROR
     wheelbase: float = 1.0
     initial_velocity: tuple = (0.0, 0.0, 0.0)
+    wheels: WheelGeometry | None = None  # set when the model offers a diffwheels interface
     slot: int = -1  # row in the PositionArray
+
+
+@dataclass(frozen=True)
+class WheelGeometry:
+    """zenstage's differential-wheels extension (the Webots e-puck's wheel interface).
+
+    ``wheel_radius`` and ``axle_length`` in metres, ``wheel_step`` the angle of one encoder
+    step (rad; the e-puck's psi = 0.00683 rad), ``wheel_speed_max`` in steps/s.
+    """
+
+    radius: float
+    axle: float
+    step: float
+    speed_max: float
+
+    def to_velocity(self, left: float, right: float) -> tuple[float, float]:
+        """Wheel speeds (steps/s) -> forward speed (m/s) and turn rate (rad/s)."""
+        left = max(-self.speed_max, min(self.speed_max, left))
+        right = max(-self.speed_max, min(self.speed_max, right))
+        v = self.step * self.radius * (left + right) / 2.0
+        w = self.step * self.radius * (right - left) / self.axle
+        return v, w
 
 
 def load_position(e: Entity, m: PositionModel) -> None:
@@ -73,6 +96,20 @@ def load_position(e: Entity, m: PositionModel) -> None:
     m.wheelbase = e.read_length("wheelbase", 1.0)
     vx, vy, _vz, va = e.read_tuple("velocity", "llla", (0.0, 0.0, 0.0, 0.0))
     m.initial_velocity = (vx, vy, va)
+    if e.has("wheel_radius") or e.has("axle_length"):
+        r = e.read_length("wheel_radius", 0.0)
+        axle = e.read_length("axle_length", 0.0)
+        if r <= 0 or axle <= 0:
+            raise WorldFileError(
+                e.where("wheel_radius"), "diffwheels need wheel_radius > 0 and axle_length > 0 (m)"
+            )
+        step = e.read_float("wheel_step", 2 * math.pi / 1000)
+        vmax = e.read_float("wheel_speed_max", 1000.0)
+        if step <= 0 or vmax <= 0:
+            raise WorldFileError(
+                e.where("wheel_step"), "wheel_step (rad) and wheel_speed_max (steps/s) must be > 0"
+            )
+        m.wheels = WheelGeometry(r, axle, step, vmax)
     # Read but unused: Stage 4 ignores localization_origin in gps mode (rtv/Stage#36) and
     # its diff drive applies velocity commands without acceleration limits.
     e.touch("localization_origin", "acceleration_bounds")
@@ -100,6 +137,9 @@ class PositionArray:
         self.odom_err = np.zeros((n, 3))
         self.stall = np.zeros(n, dtype=bool)
         self.collisions = np.zeros(n, dtype=np.int64)
+        self.encoders = np.zeros((n, 2))  # wheel positions (steps), diffwheels models only
+        self.wheel_cmd = np.zeros((n, 2))  # commanded wheel speeds (steps/s)
+        self._wheeled = [i for i, m in enumerate(models) if m.wheels is not None]
 
     def reset(self, poses: np.ndarray, rngs: list[np.random.Generator]) -> None:
         """Initial state: commands from the world file, odometry at the start pose."""
@@ -113,10 +153,23 @@ class PositionArray:
         self.est[:] = poses
         self.stall[:] = False
         self.collisions[:] = 0
+        self.encoders[:] = 0.0
+        self.wheel_cmd[:] = 0.0
 
     def set_speed(self, i: int, vx: float, vy: float, va: float) -> None:
         self.cmd[i] = (vx, vy, va)
         self.control[i] = CONTROL_VELOCITY
+
+    def set_wheels(self, i: int, left: float, right: float) -> None:
+        """Differential-wheels command in steps/s (clamped to wheel_speed_max)."""
+        g = self.models[i].wheels
+        if g is None:
+            raise ValueError(f'robot "{self.models[i].name}" has no diffwheels')
+        left = max(-g.speed_max, min(g.speed_max, float(left)))
+        right = max(-g.speed_max, min(g.speed_max, float(right)))
+        self.wheel_cmd[i] = (left, right)
+        v, w = g.to_velocity(left, right)
+        self.set_speed(i, v, 0.0, w)
 
     def goto(self, i: int, x: float, y: float, a: float) -> None:
         self.goal[i] = (x, y, a)
@@ -171,7 +224,17 @@ class PositionArray:
         return out
 
     def localize(self, poses: np.ndarray, dt: float) -> None:
-        """Update the pose estimate after the move (Stage's odometry integration)."""
+        """Update the pose estimate after the move (Stage's odometry integration).
+
+        Odometry and wheel encoders integrate the commanded motion, also while stalled (the
+        wheels turn against the obstacle), as Stage's odometry does.
+        """
+        for i in self._wheeled:
+            g = self.models[i].wheels
+            v, w = self.vel[i, 0], self.vel[i, 2]
+            half = w * g.axle / 2.0
+            self.encoders[i, 0] += (v - half) / (g.radius * g.step) * dt
+            self.encoders[i, 1] += (v + half) / (g.radius * g.step) * dt
         gps = ~self.odom
         self.est[gps] = poses[gps]
         if np.any(self.odom):
