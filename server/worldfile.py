@@ -236,7 +236,8 @@ _TOKEN = re.compile(
   | (?P<comment>\#[^\n]*)
   | (?P<string>"[^"\n]*")
   | (?P<badstring>"[^"\n]*)
-  | (?P<number>[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?(?![A-Za-z_]))
+  | (?P<number>[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?(?![\w.]))
+  | (?P<badnumber>[+-]?\.?\d[\w.]*)
   | (?P<word>[A-Za-z_][A-Za-z0-9_.\-]*(?:\[\d+\])?)
   | (?P<punct>[()\[\]])
     """,
@@ -271,7 +272,11 @@ def tokenize(text: str, path: str) -> list[Token]:
             raise WorldFileError(loc, 'unterminated string (expected a closing ")')
         elif kind == "string":
             toks.append(Token("string", s[1:-1], loc))
+        elif kind == "badnumber":
+            raise WorldFileError(loc, f"malformed number '{s}'")
         elif kind == "number":
+            if not math.isfinite(float(s)):
+                raise WorldFileError(loc, f"number {s} is out of range")
             toks.append(Token("number", s, loc))
         elif kind == "word":
             toks.append(Token("word", s, loc))
@@ -348,9 +353,10 @@ class _Parser:
         return i + 2
 
     def _define(self, toks, i) -> int:
-        name, parent = toks[i + 1], toks[i + 2]
+        name = toks[i + 1]
         if name.kind != "word":
             raise WorldFileError(name.loc, self._expected("a new type name after define", name))
+        parent = toks[i + 2]
         if parent.kind != "word":
             raise WorldFileError(parent.loc, self._expected("a parent type after define", parent))
         if parent.text not in STAGE_ENTITY_TYPES and parent.text not in self.wf.macros:
@@ -361,6 +367,13 @@ class _Parser:
             )
         if name.text in STAGE_ENTITY_TYPES:
             raise WorldFileError(name.loc, f"cannot redefine built-in type '{name.text}'")
+        t = parent.text
+        while t in self.wf.macros:
+            if t == name.text:
+                raise WorldFileError(
+                    parent.loc, f"define {name.text} derives from itself (through '{parent.text}')"
+                )
+            t = self.wf.macros[t].parent
         op = toks[i + 3]
         if op.kind != "(":
             raise WorldFileError(op.loc, self._expected(f"'(' after define {name.text}", op))
@@ -385,6 +398,10 @@ class _Parser:
                 u = toks[j]
                 if u.kind == "]":
                     return vals, True, j + 1
+                if u.kind == "eof":
+                    raise WorldFileError(
+                        u.loc, f"expected ']' to close tuple '{name.text}' opened at {t.loc}"
+                    )
                 if u.kind == "number":
                     vals.append(Value(float(u.text), u.loc))
                 elif u.kind == "string":

@@ -7,7 +7,6 @@ import math
 import numpy as np
 import pytest
 from conftest import BOT_DEFINE, STAGE_WORLDS, run_cli
-
 from zenstage.server import world as world_mod
 from zenstage.server.models.ranger import RangerModel
 
@@ -117,7 +116,7 @@ def test_robots_collide_with_each_other(write_world):
         w.step()
     assert w.episode.collisions == {"a": 1, "b": 1}
     gap = w.poses[1, 0] - w.poses[0, 0]
-    assert 0.44 - 0.05 < gap  # bodies (0.26 behind, 0.18 ahead of the pose) never overlap
+    assert gap > 0.44 - 0.05  # bodies (0.26 behind, 0.18 ahead of the pose) never overlap
 
 
 def test_repeatable_from_seed_and_reset(write_world):
