@@ -16,12 +16,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import geometry, placement, worldfile
-from .models.blobfinder import BlobfinderModel, load_blobfinder
-from .models.camera import CameraModel, load_camera
+from .models.blobfinder import Blob, BlobfinderArray, BlobfinderModel, load_blobfinder
+from .models.camera import CameraArray, CameraModel, load_camera
 from .models.model import Model, default_name, load_model
 from .models.position import PositionArray, PositionModel, load_position
-from .models.ranger import RangerModel, load_ranger
+from .models.ranger import RangerArray, RangerModel, RangerReading, load_ranger
 from .physics import MoverPart, Physics, StaticPart
+from .raycast import RayCaster, Segments
 from .worldfile import Entity, WorldFile, WorldFileError
 
 #: Stage's world defaults (libstage/world.cc).
@@ -82,6 +83,8 @@ class World:
         self.models: list[Model] = []
         self.by_name: dict[str, Model] = {}
         self.place_boxes: dict[int, tuple[float, float, float, float]] = {}
+        #: Sensors are computed after every step; a benchmark of motion alone turns this off.
+        self.sensing = True
         self._counts: dict = {}
         for e in w.children:
             if e.kind == "window":
@@ -110,7 +113,10 @@ class World:
         self.robots: dict[str, PositionModel] = {m.name: m for m in self.positions}
         self.drive = PositionArray(self.positions)
         self.goals = [(m, self._goal_polygon(m)) for m in self.models if m.goal]
-        self._build_physics()
+        self.rangers = [m for m in self.models if isinstance(m, RangerModel)]
+        self.blobfinders = [m for m in self.models if isinstance(m, BlobfinderModel)]
+        self.cameras = [m for m in self.models if isinstance(m, CameraModel)]
+        self._build_scene()
         self.reset(seed)
 
     # -- construction ---------------------------------------------------------------------
@@ -202,6 +208,93 @@ class World:
         ]
         return [geometry.transform_points(p, pose) for p in polys]
 
+    def _build_scene(self) -> None:
+        self._build_physics()
+        self._build_sensing()
+
+    def mount(self, m: Model) -> tuple[int, tuple[float, float, float], float]:
+        """Where a sensor sits: (robot slot or -1, pose in that robot's frame, base height)."""
+        pose, z = self.frame(m)
+        root = self.root_mover(m)
+        return (root.slot if root is not None else -1), pose, z
+
+    def _segments(self, m: Model, pose, z: float, slot: int) -> Segments:
+        """The outline of ``m``'s body at ``pose`` as ray-castable segments."""
+        parts = []
+        for b in m.blocks:
+            parts.append((geometry.polygon_edges(b.points), b.color or m.color, b.zmin, b.zmax))
+        if len(m.segments):
+            parts.append((m.segments, m.color, 0.0, m.size[2]))
+        edges, cols, z0, z1 = [], [], [], []
+        for e, c, lo, hi in parts:
+            a = geometry.transform_points(e[:, :2], pose)
+            b = geometry.transform_points(e[:, 2:], pose)
+            edges.append(np.hstack([a, b]))
+            cols.append(np.tile(c, (len(e), 1)))
+            z0.append(np.full(len(e), z + lo))
+            z1.append(np.full(len(e), z + hi))
+        n = sum(len(e) for e in edges)
+        vis = np.array(
+            [
+                m.ranger_return >= 0,
+                m.blob_return,
+                m.ranger_return >= 0 or m.blob_return or m.obstacle_return,
+            ]
+        )
+        return Segments(
+            np.vstack(edges),
+            np.full(n, m.index, dtype=np.int64),
+            np.full(n, slot, dtype=np.int64),
+            np.repeat(vis[:, None], n, axis=1),
+            np.full(n, float(m.ranger_return)),
+            np.vstack(cols),
+            np.concatenate(z0),
+            np.concatenate(z1),
+        )
+
+    def _build_sensing(self) -> None:
+        """The ray caster (same outlines as the physics) and the batched sensor models."""
+        static, templates = [], []
+        for m in self.models:
+            if not m.has_body:
+                continue
+            pose, z = self.frame(m)
+            root = self.root_mover(m)
+            if root is None:
+                static.append(self._segments(m, pose, z, -1))
+        for r in self.positions:
+            for m in [r, *r.descendants()]:
+                if m.has_body:
+                    pose, z = self.frame(m)
+                    templates.append(self._segments(m, pose, z, r.slot))
+        self.caster = RayCaster(
+            Segments.concat(static), Segments.concat(templates), len(self.positions)
+        )
+        self.ranger_array = RangerArray(self.rangers, [self.mount(m) for m in self.rangers])
+        self.blob_array = BlobfinderArray(
+            self.blobfinders, [self.mount(m) for m in self.blobfinders]
+        )
+        self.camera_array = CameraArray(self.cameras, [self.mount(m) for m in self.cameras])
+
+    def sense(self) -> None:
+        """Compute every sensor's data for the current poses (done after each step)."""
+        self.caster.update(self.poses)
+        if self.rangers:
+            self.ranger_array.update(self.caster, self.poses, self.noise_rng)
+        if self.blobfinders:
+            self.blob_array.update(self.caster, self.poses)
+        if self.cameras:
+            self.camera_array.update(self.caster, self.poses)
+
+    def ranger_reading(self, m: RangerModel) -> RangerReading:
+        return self.ranger_array.readings[self.rangers.index(m)]
+
+    def blobs(self, m: BlobfinderModel) -> list[Blob]:
+        return self.blob_array.blobs[self.blobfinders.index(m)]
+
+    def image(self, m: CameraModel) -> np.ndarray:
+        return self.camera_array.images[self.cameras.index(m)]
+
     def _build_physics(self) -> None:
         static: list[StaticPart] = []
         movers: list[list[MoverPart]] = [[] for _ in self.positions]
@@ -240,17 +333,20 @@ class World:
     def reset(self, seed: int = 0) -> None:
         """Back to the initial world; every random stream restarts from ``seed``."""
         self.seed = int(seed)
-        streams = np.random.SeedSequence(self.seed).spawn(len(self.models) + 1)
-        self.rngs = [np.random.default_rng(s) for s in streams[:-1]]
+        streams = np.random.SeedSequence(self.seed).spawn(len(self.models) + 2)
+        self.rngs = [np.random.default_rng(s) for s in streams[: len(self.models)]]
+        self.noise_rng = np.random.default_rng(streams[-1])  # sensor noise, drawn in model order
         self.step_count = 0
         self.time = 0.0
         if self.place_boxes:
-            self._replace(np.random.default_rng(streams[-1]))
+            self._replace(np.random.default_rng(streams[-2]))
         # Current robot poses live here, one row per position model (x, y, heading); a
         # position model's own ``pose`` is its start pose for this episode.
         self.poses = np.array([m.pose2d for m in self.positions], dtype=float).reshape(-1, 3)
         self.drive.reset(self.poses, [self.rngs[m.index] for m in self.positions])
         self.episode = Episode(collisions={m.name: 0 for m in self.positions})
+        if self.sensing:
+            self.sense()
 
     def _relative_pose(self, m: Model, ancestor: Model) -> tuple[float, float, float]:
         chain, node = [], m
@@ -306,7 +402,7 @@ class World:
         for idx, (x, y, a) in poses.items():
             self.models[idx].pose[[0, 1, 3]] = (x, y, a)
         self.goals = [(m, self._goal_polygon(m)) for m, _ in self.goals]
-        self._build_physics()
+        self._build_scene()
 
     def robot(self, name: str) -> PositionModel:
         """The position model called ``name``; a KeyError lists the known robots."""
@@ -343,6 +439,8 @@ class World:
         self.drive.stall = stalled
         self.poses = poses
         self.drive.localize(poses, dt)
+        if self.sensing:
+            self.sense()
         self.step_count += 1
         self.time = self.step_count * dt
         if began.any():

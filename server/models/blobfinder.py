@@ -10,7 +10,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from .. import colors
+from ..raycast import BLOB, RayCaster, Rays, place_rays, ray_fan
 from ..worldfile import Entity, WorldFileError
 from .model import Model
 
@@ -55,3 +58,114 @@ def load_blobfinder(e: Entity, m: BlobfinderModel) -> None:
     if not 0 < m.fov <= 2 * math.pi:
         raise WorldFileError(e.where("fov"), "fov must be in (0, 360] degrees")
     m.pan = e.read_angle("pan", 0.0)
+
+
+#: Stage's blobfinder assumes every blob is this tall (m) when it sizes blobs vertically.
+STAGE_BLOB_HEIGHT = 0.6
+#: Stage's colour-match tolerance on 0..1 channels.
+COLOR_EPS = 1e-5
+
+
+@dataclass
+class Blob:
+    """Player's ``player_blobfinder_blob_t`` (pixels, except range in metres)."""
+
+    id: int
+    color: int  # packed 0x00RRGGBB
+    area: int
+    x: int
+    y: int
+    left: int
+    right: int
+    top: int
+    bottom: int
+    range: float
+
+
+def _trunc_div2(v: int) -> int:
+    """C's integer division by 2 (towards zero), as Player's packing does."""
+    return int(v / 2)
+
+
+class BlobfinderArray:
+    """All blobfinders of a world: one ray per image column, cast together each step."""
+
+    def __init__(
+        self, models: list[BlobfinderModel], mounts: list[tuple[int, tuple, float]]
+    ) -> None:
+        self.models = models
+        local, slot, z, length, self.rows = [], [], [], [], []
+        for m, (s, pose, base_z) in zip(models, mounts, strict=True):
+            self.rows.append((len(local), m.width))
+            for off in ray_fan(m.fov, m.width):
+                local.append((pose[0], pose[1], pose[2] + m.pan + off))
+                slot.append(s)
+                z.append(base_z + m.size[2] / 2.0)
+                length.append(m.range)
+        self.local = np.array(local, dtype=float).reshape(-1, 3)
+        self.slot = np.array(slot, dtype=np.int64)
+        self.z = np.array(z)
+        self.length = np.array(length)
+        self.blobs: list[list[Blob]] = [[] for _ in models]
+
+    def update(self, caster: RayCaster, poses: np.ndarray) -> None:
+        if len(self.local) == 0:
+            return
+        ox, oy, ang = place_rays(self.local, self.slot, poses)
+        hits = caster.first_hits(Rays(ox, oy, ang, self.length, self.z, self.slot, BLOB))
+        col = caster.current.color[np.maximum(hits.seg, 0), :3]
+        self.blobs = [
+            self._blobs(m, hits.seg[a : a + n], col[a : a + n], hits.dist[a : a + n])
+            for m, (a, n) in zip(self.models, self.rows, strict=True)
+        ]
+
+    @staticmethod
+    def _blobs(
+        m: BlobfinderModel, seg: np.ndarray, col: np.ndarray, dist: np.ndarray
+    ) -> list[Blob]:
+        """Stage's scan: runs of consecutive samples hitting one colour become blobs."""
+        w, h = m.width, m.height
+        out: list[Blob] = []
+        y_rads_per_pixel = m.fov / h
+        s = 0
+        while s < w:
+            if seg[s] < 0:
+                s += 1
+                continue
+            e = s
+            while e + 1 < w and seg[e + 1] >= 0 and np.all(np.abs(col[e + 1] - col[s]) < COLOR_EPS):
+                e += 1
+            rgb = col[s]
+            channel = 0
+            if m.channels:
+                match = [
+                    i
+                    for i, c in enumerate(m.channels)
+                    if np.all(np.abs(np.array(c[:3]) - rgb) < COLOR_EPS)
+                ]
+                if not match:
+                    s = e + 1
+                    continue
+                channel = match[0]
+            rng = float(dist[s : e + 1].mean())
+            start_y = math.atan2(STAGE_BLOB_HEIGHT / 2.0, rng)
+            top = max(h // 2 - int(start_y / y_rads_per_pixel), 0)
+            bottom = min(h // 2 + int(start_y / y_rads_per_pixel), h)
+            left, right = w - e - 1, w - s - 1
+            dx, dy = right - left, top - bottom
+            out.append(
+                Blob(
+                    id=channel,
+                    color=colors.pack_rgb((*rgb, 1.0)),
+                    area=abs(dx * dy),
+                    x=left + dx // 2,
+                    y=bottom + _trunc_div2(dy),
+                    left=left,
+                    right=right,
+                    top=top,
+                    bottom=bottom,
+                    range=rng,
+                )
+            )
+            s = e + 1
+        return out

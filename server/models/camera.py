@@ -10,7 +10,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from .. import colors
+from ..raycast import CAMERA, RayCaster, Rays, place_rays
 from ..worldfile import Entity, WorldFileError
 from .model import Model
 
@@ -61,3 +64,92 @@ def load_camera(e: Entity, m: CameraModel) -> None:
     m.pan, m.tilt = e.read_tuple("pantilt", "aa", (0.0, 0.0))
     m.floor_color = _named_color(e, "floor_color", DEFAULT_FLOOR)
     m.sky_color = _named_color(e, "sky_color", DEFAULT_SKY)
+
+
+class CameraArray:
+    """All cameras of a world: one pinhole ray per column, every hit painted by depth."""
+
+    def __init__(self, models: list[CameraModel], mounts: list[tuple[int, tuple, float]]) -> None:
+        self.models = models
+        local, slot, length, cam, offs, zs = [], [], [], [], [], []
+        self.pixel_base: list[int] = []
+        base = 0
+        for ci, (m, (s, pose, base_z)) in enumerate(zip(models, mounts, strict=True)):
+            f = (m.width / 2.0) / math.tan(m.hfov / 2.0)
+            u = np.arange(m.width) + 0.5
+            off = np.arctan((m.width / 2.0 - u) / f)
+            for o in off:
+                local.append((pose[0], pose[1], pose[2] + m.pan + o))
+                slot.append(s)
+                length.append(m.range_max)
+                cam.append(ci)
+                offs.append(o)
+                zs.append(base_z + m.size[2] / 2.0)
+            self.pixel_base.append(base)
+            base += m.width * m.height
+        self.n_pixels = base
+        self.local = np.array(local, dtype=float).reshape(-1, 3)
+        self.slot = np.array(slot, dtype=np.int64)
+        self.length = np.array(length)
+        self.cam = np.array(cam, dtype=np.int64)
+        self.offset = np.array(offs)
+        self.z = np.array(zs)
+        self.column = (
+            np.concatenate([np.arange(m.width) for m in models]) if models else np.zeros(0)
+        )
+        self.images: list[np.ndarray] = [
+            np.zeros((m.height, m.width, 3), dtype=np.uint8) for m in models
+        ]
+        self._background = [self._sky_floor(m) for m in models]
+
+    @staticmethod
+    def _sky_floor(m: CameraModel) -> np.ndarray:
+        img = np.empty((m.height, m.width, 3), dtype=np.uint8)
+        horizon = m.height // 2 + int(
+            round(math.tan(m.tilt) * (m.height / 2) / math.tan(m.vfov / 2))
+        )
+        horizon = min(max(horizon, 0), m.height)
+        img[:horizon] = np.round(np.array(m.sky_color[:3]) * 255)
+        img[horizon:] = np.round(np.array(m.floor_color[:3]) * 255)
+        return img
+
+    def update(self, caster: RayCaster, poses: np.ndarray) -> None:
+        if len(self.local) == 0:
+            return
+        ox, oy, ang = place_rays(self.local, self.slot, poses)
+        ri, si, t = caster.all_hits(Rays(ox, oy, ang, self.length, self.z, self.slot, CAMERA))
+        cams = self.cam[ri]
+        rmin = np.array([m.range_min for m in self.models])[cams]
+        keep = t >= rmin
+        ri, si, t, cams = ri[keep], si[keep], t[keep], cams[keep]
+        flat = np.concatenate([b.reshape(-1, 3) for b in self._background]).copy()
+        if len(ri):
+            depth = np.maximum(t * np.cos(self.offset[ri]), 1e-6)
+            hh = np.array([m.height for m in self.models], dtype=float)[cams]
+            fv = (hh / 2.0) / np.tan(np.array([m.vfov for m in self.models])[cams] / 2.0)
+            tilt = np.array([m.tilt for m in self.models])[cams]
+            zc = self.z[ri]
+            seg = caster.current
+            row_top = hh / 2.0 - fv * ((seg.zmax[si] - zc) / depth - np.tan(tilt))
+            row_bot = hh / 2.0 - fv * ((seg.zmin[si] - zc) / depth - np.tan(tilt))
+            r0 = np.clip(np.ceil(row_top - 0.5), 0, hh).astype(np.int64)
+            r1 = np.clip(np.floor(row_bot - 0.5), -1, hh - 1).astype(np.int64)
+            n = np.maximum(r1 - r0 + 1, 0)
+            hit_of = np.repeat(np.arange(len(ri)), n)
+            rows = r0[hit_of] + (np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n))
+            widths = np.array([m.width for m in self.models])
+            pix = (
+                np.array(self.pixel_base)[cams[hit_of]]
+                + rows * widths[cams[hit_of]]
+                + self.column[ri[hit_of]].astype(np.int64)
+            )
+            order = np.lexsort((depth[hit_of], pix))
+            pix_sorted = pix[order]
+            first = np.ones(len(order), dtype=bool)
+            first[1:] = pix_sorted[1:] != pix_sorted[:-1]
+            win = order[first]
+            rgb = np.round(seg.color[si[hit_of[win]], :3] * 255).astype(np.uint8)
+            flat[pix[win]] = rgb
+        self.images = []
+        for m, b in zip(self.models, self.pixel_base, strict=True):
+            self.images.append(flat[b : b + m.width * m.height].reshape(m.height, m.width, 3))

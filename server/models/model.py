@@ -188,6 +188,10 @@ def _load_body(m: Model, e: Entity) -> None:
     seg_px = np.zeros((0, 4))
     if bitmap:
         path = os.path.join(os.path.dirname(e.where("bitmap").path), bitmap)
+        if not os.path.isfile(path):
+            raise WorldFileError(
+                e.where("bitmap"), f'cannot open bitmap file "{bitmap}" (looked for {path})'
+            )
         try:
             mask = geometry.load_bitmap_mask(path)
         except geometry.BitmapError as err:

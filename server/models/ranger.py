@@ -17,6 +17,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import geometry
+from ..raycast import RANGER, RayCaster, Rays, place_rays, ray_fan
 from ..worldfile import Entity, WorldFileError
 from .model import Model
 
@@ -88,3 +90,105 @@ def load_ranger(e: Entity, m: RangerModel) -> None:
     for c in e.children:
         if c.kind == "sensor":
             m.sensors.append(load_sensor(c))
+
+
+@dataclass
+class RangerReading:
+    """One step's data of a ranger: one value per sensor (all samples for a single sensor)."""
+
+    ranges: np.ndarray
+    intensities: np.ndarray
+
+
+class RangerArray:
+    """All rangers of a world, sensed together: one batched ray cast per step.
+
+    ``mounts`` gives each ranger's (robot slot or -1, pose in that robot's frame, base height).
+    """
+
+    def __init__(self, models: list[RangerModel], mounts: list[tuple[int, tuple, float]]) -> None:
+        self.models = models
+        local, slot, z, length, sensor_of, fan_step = [], [], [], [], [], []
+        self.sensor_rows: list[tuple[int, int]] = []  # per ranger: first sensor row, count
+        self.sensors: list[Sensor] = []
+        for m, (s, pose, base_z) in zip(models, mounts, strict=True):
+            self.sensor_rows.append((len(self.sensors), len(m.sensors)))
+            for sen in m.sensors:
+                k = len(self.sensors)
+                self.sensors.append(sen)
+                sp = geometry.compose(pose, (sen.pose[0], sen.pose[1], sen.pose[3]))
+                for off in ray_fan(sen.fov, sen.samples):
+                    local.append((sp[0], sp[1], sp[2] + off))
+                    slot.append(s)
+                    z.append(base_z + sen.pose[2] + sen.size[2] / 2.0)
+                    length.append(sen.range_max)
+                    sensor_of.append(k)
+                    fan_step.append(sen.fov / max(sen.samples - 1, 1))
+        self.local = np.array(local, dtype=float).reshape(-1, 3)
+        self.slot = np.array(slot, dtype=np.int64)
+        self.z = np.array(z, dtype=float)
+        self.length = np.array(length, dtype=float)
+        self.sensor_of = np.array(sensor_of, dtype=np.int64)
+        self.fan_step = np.array(fan_step, dtype=float)
+        sens = self.sensors
+        self.range_const = np.array([s.noise[0] for s in sens])[self.sensor_of]
+        self.range_prop = np.array([s.noise[1] for s in sens])[self.sensor_of]
+        self.angular = np.array([s.noise[2] for s in sens])[self.sensor_of]
+        self.noisy = bool(np.any(self.range_const) or np.any(self.range_prop))
+        self.angle_noisy = bool(np.any(self.angular))
+        self.readings: list[RangerReading] = []
+
+    def update(self, caster: RayCaster, poses: np.ndarray, rng: np.random.Generator) -> None:
+        """Cast every ray of every ranger and reduce samples to readings."""
+        if len(self.local) == 0:
+            self.readings = [RangerReading(np.zeros(0), np.zeros(0)) for _ in self.models]
+            return
+        ox, oy, ang = place_rays(self.local, self.slot, poses)
+        if self.angle_noisy:
+            ang = ang + self.fan_step * self.angular * rng.uniform(-1.0, 1.0, len(ang)) * 0.5
+        hits = caster.first_hits(Rays(ox, oy, ang, self.length, self.z, self.slot, RANGER))
+        d = hits.dist
+        hit = hits.seg >= 0
+        if self.noisy:
+            u = rng.uniform(-1.0, 1.0, len(d))
+            g = rng.standard_normal(len(d))
+            noisy = d + d * self.range_prop * u + g * self.range_const
+            d = np.where(hit, np.clip(noisy, 0.0, self.length), d)
+        inten = np.where(hit, caster.current.ranger_return[np.maximum(hits.seg, 0)], 0.0)
+        self.readings = []
+        pos = 0
+        for first, count in self.sensor_rows:
+            if count == 1 and self.sensors[first].samples > 1:  # laser-like: every sample
+                n = self.sensors[first].samples
+                r, i = (
+                    self._values(self.sensors[first], d[pos : pos + n], rng),
+                    inten[pos : pos + n],
+                )
+                pos += n
+                self.readings.append(RangerReading(r, i.copy()))
+                continue
+            ranges, ints = np.empty(count), np.empty(count)
+            for k in range(count):
+                sen = self.sensors[first + k]
+                n = sen.samples
+                vals = self._values(sen, d[pos : pos + n], rng)
+                iv = inten[pos : pos + n]
+                if sen.reduce == "mean":
+                    ranges[k], ints[k] = vals.mean(), iv.mean()
+                elif sen.reduce == "first":
+                    ranges[k], ints[k] = vals[0], iv[0]
+                else:
+                    j = int(np.argmin(vals)) if sen.lookup is None else int(np.argmax(vals))
+                    ranges[k], ints[k] = vals[j], iv[j]
+                pos += n
+            self.readings.append(RangerReading(ranges, ints))
+
+    @staticmethod
+    def _values(sen: Sensor, d: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """Distances -> published values: metres, or raw values through the lookup table."""
+        if sen.lookup is None:
+            return d
+        table = sen.lookup
+        v = np.interp(d, table[:, 0], table[:, 1])
+        rel = np.interp(d, table[:, 0], table[:, 2])
+        return np.maximum(v + rng.standard_normal(len(d)) * rel * v, 0.0)
