@@ -24,7 +24,7 @@ def cmd_render(args: argparse.Namespace) -> int:
     from . import render
 
     w = _load_world(args.world, args.seed, args.quiet)
-    render.render(w, args.output)
+    render.render(w, args.output, sensors=args.sensors)
     print(f"wrote {args.output}")
     return 0
 
@@ -78,6 +78,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("world")
     r.add_argument("-o", "--output", default="world.png")
     r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--sensors", action="store_true", help="draw rays, blobs and camera images")
     r.add_argument("-q", "--quiet", action="store_true", help="do not print warnings")
     r.set_defaults(func=cmd_render)
 

@@ -122,6 +122,61 @@ def draw_robot(ax, world: World, robot, pose=None) -> None:
     )
 
 
+def draw_sensors(ax, world: World) -> None:
+    """Ranger rays to what they hit, blobfinder columns that see a blob, camera view cones."""
+    ra = world.ranger_array
+    if world.rangers and hasattr(ra, "last_rays"):
+        ox, oy, ang, d = ra.last_rays
+        ends = np.column_stack([ox + np.cos(ang) * d, oy + np.sin(ang) * d])
+        starts = np.column_stack([ox, oy])
+        ax.add_collection(
+            LineCollection(
+                np.stack([starts, ends], axis=1), colors=[(0.1, 0.3, 1.0, 0.35)], lw=0.6, zorder=4
+            )
+        )
+        hit = d < ra.length - 1e-9
+        ax.scatter(ends[hit, 0], ends[hit, 1], s=3, color=(0.1, 0.3, 1.0), zorder=4)
+    ba = world.blob_array
+    if world.blobfinders and hasattr(ba, "last_rays"):
+        ox, oy, ang, d = ba.last_rays
+        for m, (a, n), blobs in zip(world.blobfinders, ba.rows, ba.blobs, strict=True):
+            for edge in (a, a + n - 1):
+                ax.plot(
+                    [ox[edge], ox[edge] + np.cos(ang[edge]) * m.range],
+                    [oy[edge], oy[edge] + np.sin(ang[edge]) * m.range],
+                    color="orange",
+                    lw=0.6,
+                    ls="--",
+                    zorder=4,
+                )
+            for b in blobs:
+                cols = a + (m.width - 1 - np.arange(b.left, b.right + 1))
+                ex = ox[cols] + np.cos(ang[cols]) * d[cols]
+                ey = oy[cols] + np.sin(ang[cols]) * d[cols]
+                rgb = (
+                    (b.color >> 16 & 255) / 255,
+                    (b.color >> 8 & 255) / 255,
+                    (b.color & 255) / 255,
+                )
+                ax.plot(ex, ey, color=rgb, lw=4, alpha=0.8, zorder=6)
+                ax.plot(
+                    [ox[cols[0]], ex.mean()], [oy[cols[0]], ey.mean()], color=rgb, lw=0.8, zorder=6
+                )
+
+
+def draw_camera_insets(fig, world: World, max_insets: int = 2) -> None:
+    """Each camera's current image in a corner of the figure."""
+    for k, m in enumerate(world.cameras[:max_insets]):
+        img = world.image(m)
+        w = 0.22
+        h = w * img.shape[0] / img.shape[1] * fig.get_figwidth() / fig.get_figheight()
+        ax = fig.add_axes((0.98 - w, 0.97 - h - k * (h + 0.03), w, h))
+        ax.imshow(img, interpolation="nearest")
+        ax.set_xticks([])
+        ax.set_yticks([])
+        ax.set_title(f"camera {m.name}", fontsize=7)
+
+
 def draw_scale_bar(ax, box) -> None:
     span = box[2] - box[0]
     length = _nice_length(span)
@@ -139,15 +194,21 @@ def figure_for(box, size_in: float = 7.0):
     return fig, ax
 
 
-def render(world: World, out: str, title: str | None = None, dpi: int = 120) -> None:
-    """Write a PNG of the world as it is now."""
+def render(
+    world: World, out: str, title: str | None = None, dpi: int = 120, sensors: bool = False
+) -> None:
+    """Write a PNG of the world as it is now (with sensor rays, blobs and camera insets)."""
     box = world.bounds()
     fig, ax = figure_for(box)
     box = draw_world(ax, world)
     draw_scale_bar(ax, box)
+    if sensors:
+        draw_sensors(ax, world)
     ax.set_title(title or f"{world.name}  (t = {world.time:.1f} s)", fontsize=10)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     fig.tight_layout()
+    if sensors:
+        draw_camera_insets(fig, world)
     fig.savefig(out, dpi=dpi)
     plt.close(fig)

@@ -113,6 +113,7 @@ class BlobfinderArray:
             return
         ox, oy, ang = place_rays(self.local, self.slot, poses)
         hits = caster.first_hits(Rays(ox, oy, ang, self.length, self.z, self.slot, BLOB))
+        self.last_rays = (ox, oy, ang, hits.dist)  # kept for drawing
         col = caster.current.color[np.maximum(hits.seg, 0), :3]
         self.blobs = [
             self._blobs(m, hits.seg[a : a + n], col[a : a + n], hits.dist[a : a + n])

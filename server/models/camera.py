@@ -118,6 +118,7 @@ class CameraArray:
             return
         ox, oy, ang = place_rays(self.local, self.slot, poses)
         ri, si, t = caster.all_hits(Rays(ox, oy, ang, self.length, self.z, self.slot, CAMERA))
+        self.last_rays = (ox, oy, ang)  # kept for drawing
         cams = self.cam[ri]
         rmin = np.array([m.range_min for m in self.models])[cams]
         keep = t >= rmin

@@ -147,6 +147,7 @@ class RangerArray:
         if self.angle_noisy:
             ang = ang + self.fan_step * self.angular * rng.uniform(-1.0, 1.0, len(ang)) * 0.5
         hits = caster.first_hits(Rays(ox, oy, ang, self.length, self.z, self.slot, RANGER))
+        self.last_rays = (ox, oy, ang, hits.dist)  # kept for drawing
         d = hits.dist
         hit = hits.seg >= 0
         if self.noisy:
