@@ -14,9 +14,11 @@ then tested exactly, with a ray-circle test first for robots.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 #: Ray kinds: what a ray can see (Stage's ranger_match / blob_match; the camera sees any body).
 RANGER, BLOB, CAMERA = 0, 1, 2
@@ -177,19 +179,37 @@ class RayCaster:
         z = rays.z[ri]
         return vis & ~own & (seg.zmin[si] <= z) & (seg.zmax[si] >= z)
 
-    def _pairs(self, rays: Rays) -> tuple[np.ndarray, np.ndarray]:
-        """Candidate (ray, segment) index pairs into ``self.current``."""
-        nr, ns = len(rays.ox), len(self.current.edges)
-        if nr * ns <= BRUTE_FORCE_MAX_PAIRS:
-            ri = np.repeat(np.arange(nr), ns)
-            si = np.tile(np.arange(ns), nr)
-            return ri, si
-        return self._grid_pairs(rays)
-
-    def _distances(self, rays: Rays) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(ray index, segment index, distance) of every valid hit within the ray lengths."""
+    def _brute_matrix(self, rays: Rays, lo: int, hi: int) -> np.ndarray:
+        """(R, hi-lo) distances of every ray to segments lo..hi; inf where no valid hit."""
         seg = self.current
-        ri, si = self._pairs(rays)
+        e = seg.edges[lo:hi]
+        c, s = np.cos(rays.angle)[:, None], np.sin(rays.angle)[:, None]
+        ex, ey = e[:, 2] - e[:, 0], e[:, 3] - e[:, 1]
+        wx = e[None, :, 0] - rays.ox[:, None]
+        wy = e[None, :, 1] - rays.oy[:, None]
+        den = c * ey - s * ex
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv = 1.0 / den
+            t = (wx * ey - wy * ex) * inv
+            u = (wx * s - wy * c) * inv
+        ok = (t >= 0.0) & (u >= 0.0) & (u <= 1.0) & (t <= rays.length[:, None])
+        vis = seg.visible[rays.kind, lo:hi]
+        if not vis.all():
+            ok &= vis[None, :]
+        sl = seg.slot[lo:hi]
+        if np.any(sl >= 0):
+            ok &= ~((sl[None, :] >= 0) & (sl[None, :] == rays.slot[:, None]))
+        if rays.kind != CAMERA and len(e):
+            z0, z1 = seg.zmin[lo:hi], seg.zmax[lo:hi]
+            if z0.max() > rays.z.min() or z1.min() < rays.z.max():
+                z = rays.z[:, None]
+                ok &= (z0[None, :] <= z) & (z1[None, :] >= z)
+        t[~ok] = np.inf  # also catches parallel rays (t is inf or nan there)
+        return t
+
+    def _pair_distances(self, rays: Rays, ri: np.ndarray, si: np.ndarray):
+        """Exact distances for candidate (ray, segment) pairs; only valid hits are kept."""
+        seg = self.current
         if len(ri) == 0:
             return ri, si, np.zeros(0)
         keep = self._pair_mask(rays, ri, si, seg)
@@ -199,123 +219,202 @@ class RayCaster:
         ok = t <= rays.length[ri]
         return ri[ok], si[ok], t[ok]
 
+    def _sources(self, rays: Rays):
+        """Hits from static segments and from robot bodies, each by the cheaper strategy.
+
+        Yields ("matrix", first segment index, (R, k) distances) or ("pairs", ri, si, t).
+        """
+        nr = len(rays.ox)
+        ns = len(self.static.edges)
+        ne = len(self.current.edges) - ns
+        if ns:
+            if nr * ns <= BRUTE_FORCE_MAX_PAIRS:
+                yield "matrix", 0, self._brute_matrix(rays, 0, ns)
+            else:
+                yield ("pairs", *self._pair_distances(rays, *self._static_grid_pairs(rays)))
+        if ne > 0:
+            if nr * ne <= BRUTE_FORCE_MAX_PAIRS:
+                yield "matrix", ns, self._brute_matrix(rays, ns, ns + ne)
+            else:
+                yield ("pairs", *self._pair_distances(rays, *self._robot_pairs(rays)))
+
     def first_hits(self, rays: Rays) -> Hits:
         """The nearest hit of every ray."""
         nr = len(rays.ox)
-        dist = rays.length.astype(float).copy()
+        dist = np.full(nr, np.inf)
         segi = np.full(nr, -1, dtype=np.int64)
-        ri, si, t = self._distances(rays)
-        if len(t):
-            order = np.lexsort((t, ri))
-            ri, si, t = ri[order], si[order], t[order]
-            first = np.ones(len(ri), dtype=bool)
-            first[1:] = ri[1:] != ri[:-1]
-            dist[ri[first]] = t[first]
-            segi[ri[first]] = si[first]
-        return Hits(dist, segi)
+        rows = np.arange(nr)
+        for kind, *data in self._sources(rays):
+            if kind == "matrix":
+                lo, t = data
+                if t.shape[1] == 0:
+                    continue
+                j = np.argmin(t, axis=1)
+                d = t[rows, j]
+                better = d < dist
+                dist[better] = d[better]
+                segi[better] = lo + j[better]
+            else:
+                ri, si, t = data
+                if len(t) == 0:
+                    continue
+                best = dist.copy()
+                np.minimum.at(best, ri, t)
+                win = (t == best[ri]) & (t < dist[ri])
+                dist = best
+                segi[ri[win]] = si[win]
+        hit = segi >= 0
+        return Hits(np.where(hit, dist, rays.length), segi)
 
     def all_hits(self, rays: Rays) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Every hit (ray, segment, distance), sorted by ray then distance (for cameras)."""
-        ri, si, t = self._distances(rays)
+        rs, ss, ts = [np.zeros(0, dtype=np.int64)], [np.zeros(0, dtype=np.int64)], [np.zeros(0)]
+        for kind, *data in self._sources(rays):
+            if kind == "matrix":
+                lo, t = data
+                ri, sj = np.nonzero(np.isfinite(t))
+                rs.append(ri)
+                ss.append(lo + sj)
+                ts.append(t[ri, sj])
+            else:
+                rs.append(data[0])
+                ss.append(data[1])
+                ts.append(data[2])
+        ri, si, t = np.concatenate(rs), np.concatenate(ss), np.concatenate(ts)
         order = np.lexsort((t, ri))
         return ri[order], si[order], t[order]
 
-    # -- grid broad phase -----------------------------------------------------------------
-    def _cell_size(self, rays: Rays) -> float:
-        return float(np.clip(rays.length.max(initial=1.0) / 4.0, GRID_CELL_MIN, GRID_CELL_MAX))
+    # -- broad phases -----------------------------------------------------------------------
+    def _robot_pairs(self, rays: Rays) -> tuple[np.ndarray, np.ndarray]:
+        """(ray, robot edge) candidates for many robots.
 
-    @staticmethod
-    def _register(cx, cy, r, cell, origin):
-        """CSR map cell -> object ids for circles (cx, cy, r), each grown by a quarter cell."""
-        grow = r + cell / 4.0
-        i0 = np.floor((cx - grow - origin[0]) / cell).astype(np.int64)
-        i1 = np.floor((cx + grow - origin[0]) / cell).astype(np.int64)
-        j0 = np.floor((cy - grow - origin[1]) / cell).astype(np.int64)
-        j1 = np.floor((cy + grow - origin[1]) / cell).astype(np.int64)
-        ni, nj = i1 - i0 + 1, j1 - j0 + 1
-        cnt = ni * nj
-        obj = np.repeat(np.arange(len(cx)), cnt)
-        k = np.arange(len(obj)) - np.repeat(np.cumsum(cnt) - cnt, cnt)
-        ci = i0[obj] + k % ni[obj]
-        cj = j0[obj] + k // ni[obj]
-        return ci, cj, obj
+        Robots near each ray's owner come from a k-d tree; of the owner's rays only those whose
+        heading falls in the angular window the target subtends (widened by how far the
+        owner's sensors sit from its centre) are kept, found by binary search in the owner's
+        rays sorted by heading. A ray-circle test and the target's edges follow.
+        """
+        rp = self._poses
+        rad = self.robot_radius
+        tau = 2.0 * math.pi
+        owned = rays.slot >= 0
+        oslot = np.where(owned, rays.slot, 0)
+        off = np.where(owned, np.hypot(rays.ox - rp[oslot, 0], rays.oy - rp[oslot, 1]), 0.0)
+        r_off = float(off.max(initial=0.0))
+        reach = float(rays.length.max(initial=0.0)) + float(rad.max(initial=0.0)) + r_off
+        pairs = cKDTree(rp[:, :2]).query_pairs(r=reach, output_type="ndarray")
+        owners = np.concatenate([pairs[:, 0], pairs[:, 1]])
+        targets = np.concatenate([pairs[:, 1], pairs[:, 0]])
+        # owned rays sorted by (owner, heading relative to the owner's heading in [0, 2pi))
+        idx = np.nonzero(owned)[0]
+        rel = np.remainder(rays.angle[idx] - rp[rays.slot[idx], 2], tau)
+        key = rays.slot[idx] * 8.0 + rel
+        srt = np.argsort(key)
+        key, idx = key[srt], idx[srt]
+        vx, vy = rp[targets, 0] - rp[owners, 0], rp[targets, 1] - rp[owners, 1]
+        d = np.hypot(vx, vy)
+        ratio = (rad[targets] + r_off) / np.maximum(d, 1e-9)
+        hw = np.where(ratio >= 1.0, math.pi, np.arcsin(np.minimum(ratio, 1.0)))
+        centre = np.remainder(np.arctan2(vy, vx) - rp[owners, 2], tau)
+        lo_a, hi_a = centre - hw, centre + hw
+        full = hw >= math.pi
+        # windows as up to two intervals inside [0, 2pi)
+        w_lo = [np.where(full, 0.0, np.maximum(lo_a, 0.0))]
+        w_hi = [np.where(full, tau, np.minimum(hi_a, tau))]
+        w_pair = [np.arange(len(owners))]
+        wrap_lo = ~full & (lo_a < 0)
+        wrap_hi = ~full & (hi_a > tau)
+        w_lo += [lo_a[wrap_lo] + tau, np.zeros(int(wrap_hi.sum()))]
+        w_hi += [np.full(int(wrap_lo.sum()), tau), hi_a[wrap_hi] - tau]
+        w_pair += [np.nonzero(wrap_lo)[0], np.nonzero(wrap_hi)[0]]
+        wl, wh, wp = np.concatenate(w_lo), np.concatenate(w_hi), np.concatenate(w_pair)
+        base = owners[wp] * 8.0
+        a = np.searchsorted(key, base + wl, side="left")
+        b = np.searchsorted(key, base + wh, side="right")
+        cnt = b - a
+        ray_idx = idx[np.repeat(a, cnt) + _ranges(cnt)]
+        tgt = np.repeat(targets[wp], cnt)
+        # rays of static sensors (slot -1) may hit any robot
+        free = np.nonzero(~owned)[0]
+        if len(free):
+            ray_idx = np.concatenate([ray_idx, np.repeat(free, self.n_robots)])
+            tgt = np.concatenate([tgt, np.tile(np.arange(self.n_robots), len(free))])
+        dx, dy = np.cos(rays.angle[ray_idx]), np.sin(rays.angle[ray_idx])
+        wx, wy = rp[tgt, 0] - rays.ox[ray_idx], rp[tgt, 1] - rays.oy[ray_idx]
+        along = wx * dx + wy * dy
+        perp2 = wx * wx + wy * wy - along * along
+        r = rad[tgt]
+        near = (perp2 <= r * r) & (along >= -r) & (along <= rays.length[ray_idx] + r)
+        ray_idx, tgt = ray_idx[near], tgt[near]
+        start, count = self._robot_edge_csr()
+        c = count[tgt]
+        edge = len(self.static.edges) + np.repeat(start[tgt], c) + _ranges(c)
+        return np.repeat(ray_idx, c), edge
 
-    def _grid_pairs(self, rays: Rays) -> tuple[np.ndarray, np.ndarray]:
-        cell = self._cell_size(rays)
-        ns_static = len(self.static.edges)
-        # static objects: pieces no longer than a cell (cached per cell size)
+    def _static_grid_pairs(self, rays: Rays) -> tuple[np.ndarray, np.ndarray]:
+        """(ray, static segment) candidates from a grid of short static pieces."""
+        cell = float(np.clip(rays.length.max(initial=1.0) / 4.0, GRID_CELL_MIN, GRID_CELL_MAX))
         if cell not in self._static_grid:
             pieces, parent = _split_long(self.static, cell)
             pe = pieces.edges
             mx, my = (pe[:, 0] + pe[:, 2]) / 2, (pe[:, 1] + pe[:, 3]) / 2
             pr = np.hypot(pe[:, 2] - pe[:, 0], pe[:, 3] - pe[:, 1]) / 2
-            self._static_grid[cell] = (mx, my, pr, parent)
-        mx, my, pr, parent = self._static_grid[cell]
-        # robot objects: one circle per robot, their edges via CSR
-        rp = self._poses
-        n_obj_static = len(mx)
-        cx = np.concatenate([mx, rp[:, 0]])
-        cy = np.concatenate([my, rp[:, 1]])
-        cr = np.concatenate([pr, self.robot_radius])
+            origin = (float((mx - pr).min()) - cell, float((my - pr).min()) - cell)
+            grow = pr + cell / 4.0
+            i0 = np.floor((mx - grow - origin[0]) / cell).astype(np.int64)
+            i1 = np.floor((mx + grow - origin[0]) / cell).astype(np.int64)
+            j0 = np.floor((my - grow - origin[1]) / cell).astype(np.int64)
+            j1 = np.floor((my + grow - origin[1]) / cell).astype(np.int64)
+            ni, nj = i1 - i0 + 1, j1 - j0 + 1
+            n = ni * nj
+            obj = np.repeat(np.arange(len(mx)), n)
+            k = _ranges(n)
+            ci, cj = i0[obj] + k % ni[obj], j0[obj] + k // ni[obj]
+            width = int(ci.max()) + 3
+            key = cj * width + ci
+            srt = np.argsort(key, kind="stable")
+            self._static_grid[cell] = (origin, width, key[srt], parent[obj[srt]])
+        origin, width, okey, oseg = self._static_grid[cell]
         sample = cell / 2.0
         nsamp = np.maximum(1, np.ceil(rays.length / sample).astype(np.int64)) + 1
         ray_of = np.repeat(np.arange(len(rays.ox)), nsamp)
-        k = np.arange(len(ray_of)) - np.repeat(np.cumsum(nsamp) - nsamp, nsamp)
-        tt = np.minimum(k * sample, rays.length[ray_of])
-        px = rays.ox[ray_of] + np.cos(rays.angle[ray_of]) * tt
-        py = rays.oy[ray_of] + np.sin(rays.angle[ray_of]) * tt
-        origin = (min(px.min(), (cx - cr).min()) - cell, min(py.min(), (cy - cr).min()) - cell)
-        ci, cj, obj = self._register(cx, cy, cr, cell, origin)
-        width = int(max(ci.max(), np.floor((px.max() - origin[0]) / cell)) + 2)
-        okey = cj * width + ci
-        order = np.argsort(okey, kind="stable")
-        okey, obj = okey[order], obj[order]
-        rkey = np.floor((py - origin[1]) / cell).astype(np.int64) * width + np.floor(
-            (px - origin[0]) / cell
+        tt = np.minimum(_ranges(nsamp) * sample, rays.length[ray_of])
+        ci = np.floor(
+            (rays.ox[ray_of] + np.cos(rays.angle[ray_of]) * tt - origin[0]) / cell
         ).astype(np.int64)
-        # one entry per (ray, cell)
-        span = int(rkey.max()) + 1
-        pair = np.unique(ray_of * span + rkey)
-        rr, rk = pair // span, pair % span
+        cj = np.floor(
+            (rays.oy[ray_of] + np.sin(rays.angle[ray_of]) * tt - origin[1]) / cell
+        ).astype(np.int64)
+        inside = (ci >= 0) & (ci < width) & (cj >= 0)
+        rkey = np.where(inside, cj * width + ci, -1)
+        # one entry per (ray, cell): a straight ray never comes back to a cell it left
+        new = np.ones(len(rkey), dtype=bool)
+        new[1:] = (rkey[1:] != rkey[:-1]) | (ray_of[1:] != ray_of[:-1])
+        new &= rkey >= 0
+        rr, rk = ray_of[new], rkey[new]
         lo = np.searchsorted(okey, rk, side="left")
         hi = np.searchsorted(okey, rk, side="right")
         cnt = hi - lo
-        ray_idx = np.repeat(rr, cnt)
-        pos = np.repeat(lo - (np.cumsum(cnt) - cnt), cnt) + np.arange(cnt.sum())
-        objs = obj[pos]
-        # dedupe (ray, object)
-        key = np.unique(ray_idx * (len(cx) + 1) + objs)
-        ray_idx, objs = key // (len(cx) + 1), key % (len(cx) + 1)
-        is_static = objs < n_obj_static
-        out_r = [ray_idx[is_static]]
-        out_s = [parent[objs[is_static]]]
-        # robots: ray-circle test, then that robot's edges
-        rr2, robj = ray_idx[~is_static], objs[~is_static] - n_obj_static
-        if len(rr2) and len(self.templates.edges):
-            dx, dy = np.cos(rays.angle[rr2]), np.sin(rays.angle[rr2])
-            wx, wy = rp[robj, 0] - rays.ox[rr2], rp[robj, 1] - rays.oy[rr2]
-            along = wx * dx + wy * dy
-            perp2 = wx * wx + wy * wy - along * along
-            rad = self.robot_radius[robj]
-            near = (perp2 <= rad * rad) & (along >= -rad) & (along <= rays.length[rr2] + rad)
-            rr2, robj = rr2[near], robj[near]
-            start, count = self._robot_edge_csr()
-            c = count[robj]
-            out_r.append(np.repeat(rr2, c))
-            off = np.repeat(start[robj] - (np.cumsum(c) - c), c) + np.arange(c.sum())
-            out_s.append(ns_static + off)
-        return np.concatenate(out_r), np.concatenate(out_s).astype(np.int64)
+        pos = np.repeat(lo, cnt) + _ranges(cnt)
+        return np.repeat(rr, cnt), oseg[pos]
 
     def _robot_edge_csr(self) -> tuple[np.ndarray, np.ndarray]:
         """First template edge and edge count of every robot (templates sorted by slot)."""
         if not hasattr(self, "_csr"):
             slots = self.templates.slot
-            count = np.bincount(slots, minlength=self.n_robots)
-            start = np.cumsum(count) - count
             if np.any(np.diff(slots) < 0):
                 raise ValueError("robot edge templates must be sorted by slot")
-            self._csr = (start, count)
+            count = np.bincount(slots, minlength=self.n_robots)
+            self._csr = (np.cumsum(count) - count, count)
         return self._csr
+
+
+def _ranges(counts: np.ndarray) -> np.ndarray:
+    """Concatenated aranges: [0..c0-1, 0..c1-1, ...]."""
+    counts = np.asarray(counts, dtype=np.int64)
+    total = int(counts.sum())
+    if total == 0:
+        return np.zeros(0, dtype=np.int64)
+    return np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)
 
 
 def ray_fan(fov: float, samples: int) -> np.ndarray:

@@ -287,7 +287,7 @@ class World:
             self.camera_array.update(self.caster, self.poses)
 
     def ranger_reading(self, m: RangerModel) -> RangerReading:
-        return self.ranger_array.readings[self.rangers.index(m)]
+        return self.ranger_array.reading(self.rangers.index(m))
 
     def blobs(self, m: BlobfinderModel) -> list[Blob]:
         return self.blob_array.blobs[self.blobfinders.index(m)]

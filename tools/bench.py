@@ -8,13 +8,41 @@ from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing as mp
 import os
+import resource
 import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
+import pymunk
 
 from ..server import world as world_mod
+from ..server.raycast import place_rays
+
+WORLDS = Path(__file__).resolve().parents[1] / "worlds"
+#: Sonar-only Pioneers in the sensor benchmark; the arena grows to keep 3 m between robots.
+SENSOR_ROBOT_COUNTS = (1, 10, 100, 1000)
+SENSOR_PITCH_M = 3.0
+P3DX_SONAR_POSES = (
+    (0.069, 0.136, 90),
+    (0.114, 0.119, 50),
+    (0.148, 0.078, 30),
+    (0.166, 0.027, 10),
+    (0.166, -0.027, -10),
+    (0.148, -0.078, -30),
+    (0.114, -0.119, -50),
+    (0.069, -0.136, -90),
+    (-0.157, -0.136, -90),
+    (-0.203, -0.119, -130),
+    (-0.237, -0.078, -150),
+    (-0.255, -0.027, -170),
+    (-0.255, 0.027, 170),
+    (-0.237, 0.078, 150),
+    (-0.103, 0.119, 130),
+    (-0.157, 0.136, 90),
+)  # Stage's pioneer.inc p3dx_sonar table (m, m, deg)
 
 #: Robots in the step benchmark; chosen to show scaling over three orders of magnitude.
 STEP_ROBOT_COUNTS = (1, 100, 1000)
@@ -82,6 +110,7 @@ def bench_step(steps: int = 0) -> dict:
             with open(path, "w") as f:
                 f.write(arena_world_text(n, seed=n))
             w = world_mod.load(path)
+            w.sensing = False  # position-only robots: motion and contacts alone
             _drive_all(w, seed=1)
             w.step()  # warm up
             k = steps or max(20, int(CASE_SECONDS / max(_time_steps(w, 5) / 5, 1e-6)))
@@ -90,6 +119,7 @@ def bench_step(steps: int = 0) -> dict:
             # Baseline in the same run: the same world with the numpy broad phase off, so every
             # robot goes through pymunk each step (what batching the broad phase buys).
             wb = world_mod.load(path)
+            wb.sensing = False
             _drive_all(wb, seed=1)
             wb.physics.broadphase = False
             wb.step()
@@ -113,9 +143,111 @@ def bench_step(steps: int = 0) -> dict:
     return out
 
 
+def sonar_body() -> str:
+    sensors = " ".join(f"sonar( pose [{x} {y} 0 {a}] )" for x, y, a in P3DX_SONAR_POSES)
+    return f"ranger( pose [0 0 -0.03 0] {sensors} )"
+
+
+SONAR_DEFINE = "define sonar sensor ( size [0.01 0.04 0.01] range [0 5.0] fov 15 samples 3 )"
+
+
+def _peak_rss_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def _pymunk_rays(w: world_mod.World) -> None:
+    """The same sensor workload ray by ray with pymunk's segment_query_first (the baseline)."""
+    space = w.physics.space
+    for slot, pose in enumerate(w.poses.tolist()):  # pymunk needs every body where it is now
+        w.physics._place(slot, *pose)
+    for arr in (w.ranger_array, w.blob_array):
+        if len(arr.local) == 0:
+            continue
+        ox, oy, ang = place_rays(arr.local, arr.slot, w.poses)
+        ex, ey = ox + np.cos(ang) * arr.length, oy + np.sin(ang) * arr.length
+        for k in range(len(ox)):
+            filt = pymunk.ShapeFilter(group=int(arr.slot[k]) + 1)
+            space.segment_query_first((ox[k], oy[k]), (ex[k], ey[k]), 0.0, filt)
+
+
+def _sensor_case(spec: dict) -> dict:
+    """Run one sensor case (in its own process, so its peak memory is its own)."""
+    w = world_mod.load(spec["path"])
+    _drive_all(w, seed=1)
+    w.step()
+    probe = _time_steps(w, 3) / 3
+    k = spec["steps"] or max(10, int(CASE_SECONDS / max(probe, 1e-6)))
+    wall = _time_steps(w, k)
+    rate = k / wall
+    # baseline: motion plus pymunk ray-by-ray sensing, sensing switched off in the world
+    wb = world_mod.load(spec["path"])
+    _drive_all(wb, seed=1)
+    wb.sensing = False
+    kb = max(3, min(k, 50))
+    t0 = time.perf_counter()
+    for _ in range(kb):
+        wb.step()
+        _pymunk_rays(wb)
+    rate_b = kb / (time.perf_counter() - t0)
+    rays = len(w.ranger_array.local) + len(w.blob_array.local)
+    return {
+        "case": spec["case"],
+        "robots": len(w.positions),
+        "rays_per_step": rays,
+        "steps": k,
+        "x_real_time": round(rate * w.interval_sim, 1),
+        "baseline_pymunk_ray_by_ray_x_real_time": round(rate_b * wb.interval_sim, 2),
+        "speedup_vs_baseline": round(rate / rate_b, 1),
+        "peak_rss_mb": round(_peak_rss_mb(), 1),
+    }
+
+
+def bench_sensors(steps: int = 0) -> dict:
+    """One Pioneer (sonar + blobfinder) in S1, and 1..1000 sonar-only Pioneers in an arena."""
+    specs = []
+    tmp = tempfile.mkdtemp(prefix="zenstage-bench-")
+    s1 = WORLDS / "s1.world"
+    specs.append({"case": "s1_pioneer", "path": str(s1), "steps": steps})
+    for n in SENSOR_ROBOT_COUNTS:
+        size = max(10.0, np.ceil(np.sqrt(n)) * SENSOR_PITCH_M + 2.0)
+        path = os.path.join(tmp, f"sonar{n}.world")
+        text = arena_world_text(n, seed=n, size=size, body=sonar_body())
+        with open(path, "w") as f:
+            f.write(text.replace("define bot position", SONAR_DEFINE + "\ndefine bot position"))
+        specs.append({"case": f"arena_{n}_sonar_pioneers", "path": path, "steps": steps})
+    ctx = mp.get_context("spawn")
+    cases = []
+    for spec in specs:
+        with ctx.Pool(1) as pool:
+            cases.append(pool.apply(_sensor_case, (spec,)))
+    out = {"benchmark": "sensors", "interval_sim_s": 0.1, "cases": cases}
+    s1c, big = cases[0], cases[-1]
+    out["targets"] = {
+        "s1_pioneer_x_real_time": {"min": 1000, "stretch": 3000, "got": s1c["x_real_time"]},
+        "1000_sonar_pioneers_x_real_time": {"min": 1, "stretch": 3, "got": big["x_real_time"]},
+        "s1_peak_rss_mb": {"max": 200, "got": s1c["peak_rss_mb"]},
+        "1000_peak_rss_mb": {"max": 1024, "got": big["peak_rss_mb"]},
+    }
+    return out
+
+
 def main(args: argparse.Namespace) -> int:
     if args.what == "step":
         res = bench_step(args.steps)
+    elif args.what == "sensors":
+        res = bench_sensors(args.steps)
+        if args.json:
+            print(json.dumps(res))
+        else:
+            for c in res["cases"]:
+                print(
+                    f"{c['case']:28s} {c['x_real_time']:9.1f} x real time, pymunk ray by ray "
+                    f"{c['baseline_pymunk_ray_by_ray_x_real_time']:.2f} x -> "
+                    f"{c['speedup_vs_baseline']}x; peak {c['peak_rss_mb']} MB"
+                )
+            for k, v in res["targets"].items():
+                print(f"target {k}: {v}")
+        return 0
     else:  # pragma: no cover - argparse restricts choices
         raise SystemExit(f"unknown benchmark {args.what}")
     if args.json:

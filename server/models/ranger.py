@@ -100,19 +100,26 @@ class RangerReading:
     intensities: np.ndarray
 
 
+_NEAREST, _MEAN, _FIRST = (REDUCTIONS.index(r) for r in REDUCTIONS)
+
+
 class RangerArray:
     """All rangers of a world, sensed together: one batched ray cast per step.
 
     ``mounts`` gives each ranger's (robot slot or -1, pose in that robot's frame, base height).
+    Samples are reduced to one reading per sensor with padded (sensor, sample) index arrays, so
+    a thousand sonar rings cost the same few numpy calls as one.
     """
 
     def __init__(self, models: list[RangerModel], mounts: list[tuple[int, tuple, float]]) -> None:
         self.models = models
         local, slot, z, length, sensor_of, fan_step = [], [], [], [], [], []
-        self.sensor_rows: list[tuple[int, int]] = []  # per ranger: first sensor row, count
         self.sensors: list[Sensor] = []
+        #: per ranger: (first sensor, sensor count, first ray, ray count, laser-like?)
+        self.layout: list[tuple[int, int, int, int, bool]] = []
         for m, (s, pose, base_z) in zip(models, mounts, strict=True):
-            self.sensor_rows.append((len(self.sensors), len(m.sensors)))
+            first_ray = len(local)
+            first_sensor = len(self.sensors)
             for sen in m.sensors:
                 k = len(self.sensors)
                 self.sensors.append(sen)
@@ -124,6 +131,10 @@ class RangerArray:
                     length.append(sen.range_max)
                     sensor_of.append(k)
                     fan_step.append(sen.fov / max(sen.samples - 1, 1))
+            laser = len(m.sensors) == 1 and m.sensors[0].samples > 1
+            self.layout.append(
+                (first_sensor, len(m.sensors), first_ray, len(local) - first_ray, laser)
+            )
         self.local = np.array(local, dtype=float).reshape(-1, 3)
         self.slot = np.array(slot, dtype=np.int64)
         self.z = np.array(z, dtype=float)
@@ -136,12 +147,35 @@ class RangerArray:
         self.angular = np.array([s.noise[2] for s in sens])[self.sensor_of]
         self.noisy = bool(np.any(self.range_const) or np.any(self.range_prop))
         self.angle_noisy = bool(np.any(self.angular))
-        self.readings: list[RangerReading] = []
+        # padded (sensor, sample) -> ray index, -1 beyond a sensor's samples
+        n_s = len(sens)
+        width = max((s.samples for s in sens), default=1)
+        self.pad = np.full((n_s, width), -1, dtype=np.int64)
+        counts = np.zeros(n_s, dtype=np.int64)
+        for ray, k in enumerate(sensor_of):
+            self.pad[k, counts[k]] = ray
+            counts[k] += 1
+        self.counts = counts
+        self.reduce = np.array([REDUCTIONS.index(s.reduce) for s in sens], dtype=np.int8)
+        # rays through each distinct lookup table
+        tables: dict[bytes, tuple[np.ndarray, list[int]]] = {}
+        for k, sen in enumerate(sens):
+            if sen.lookup is not None:
+                tables.setdefault(sen.lookup.tobytes(), (sen.lookup, []))[1].append(k)
+        self.tables = [
+            (tab, np.nonzero(np.isin(self.sensor_of, ks))[0]) for tab, ks in tables.values()
+        ]
+        self.is_lookup = np.zeros(n_s, dtype=bool)
+        for _tab, rows in self.tables:
+            self.is_lookup[self.sensor_of[rows]] = True
+        self.ray_values = np.zeros(len(local))
+        self.ray_intensity = np.zeros(len(local))
+        self.values = np.zeros(n_s)
+        self.intensity = np.zeros(n_s)
 
     def update(self, caster: RayCaster, poses: np.ndarray, rng: np.random.Generator) -> None:
         """Cast every ray of every ranger and reduce samples to readings."""
         if len(self.local) == 0:
-            self.readings = [RangerReading(np.zeros(0), np.zeros(0)) for _ in self.models]
             return
         ox, oy, ang = place_rays(self.local, self.slot, poses)
         if self.angle_noisy:
@@ -155,41 +189,38 @@ class RangerArray:
             g = rng.standard_normal(len(d))
             noisy = d + d * self.range_prop * u + g * self.range_const
             d = np.where(hit, np.clip(noisy, 0.0, self.length), d)
+        v = d.copy()
+        for table, rows in self.tables:  # raw values through Webots-style lookup tables
+            dd = d[rows]
+            val = np.interp(dd, table[:, 0], table[:, 1])
+            rel = np.interp(dd, table[:, 0], table[:, 2])
+            v[rows] = np.maximum(val + rng.standard_normal(len(rows)) * rel * val, 0.0)
         inten = np.where(hit, caster.current.ranger_return[np.maximum(hits.seg, 0)], 0.0)
-        self.readings = []
-        pos = 0
-        for first, count in self.sensor_rows:
-            if count == 1 and self.sensors[first].samples > 1:  # laser-like: every sample
-                n = self.sensors[first].samples
-                r, i = (
-                    self._values(self.sensors[first], d[pos : pos + n], rng),
-                    inten[pos : pos + n],
-                )
-                pos += n
-                self.readings.append(RangerReading(r, i.copy()))
-                continue
-            ranges, ints = np.empty(count), np.empty(count)
-            for k in range(count):
-                sen = self.sensors[first + k]
-                n = sen.samples
-                vals = self._values(sen, d[pos : pos + n], rng)
-                iv = inten[pos : pos + n]
-                if sen.reduce == "mean":
-                    ranges[k], ints[k] = vals.mean(), iv.mean()
-                elif sen.reduce == "first":
-                    ranges[k], ints[k] = vals[0], iv[0]
-                else:
-                    j = int(np.argmin(vals)) if sen.lookup is None else int(np.argmax(vals))
-                    ranges[k], ints[k] = vals[j], iv[j]
-                pos += n
-            self.readings.append(RangerReading(ranges, ints))
+        self.ray_values, self.ray_intensity = v, inten
+        # reduce samples per sensor
+        pad = self.pad
+        valid = pad >= 0
+        pv = np.where(valid, v[np.maximum(pad, 0)], np.nan)
+        pi = np.where(valid, inten[np.maximum(pad, 0)], 0.0)
+        key = np.where(self.is_lookup[:, None], -pv, pv)  # nearest: smallest range, largest raw
+        key = np.where(valid, key, np.inf)
+        j = np.argmin(key, axis=1)
+        rows = np.arange(len(pad))
+        near_v, near_i = pv[rows, j], pi[rows, j]
+        mean_v = np.nansum(pv, axis=1) / self.counts
+        mean_i = pi.sum(axis=1) / self.counts
+        self.values = np.select(
+            [self.reduce == _NEAREST, self.reduce == _MEAN], [near_v, mean_v], pv[:, 0]
+        )
+        self.intensity = np.select(
+            [self.reduce == _NEAREST, self.reduce == _MEAN], [near_i, mean_i], pi[:, 0]
+        )
 
-    @staticmethod
-    def _values(sen: Sensor, d: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """Distances -> published values: metres, or raw values through the lookup table."""
-        if sen.lookup is None:
-            return d
-        table = sen.lookup
-        v = np.interp(d, table[:, 0], table[:, 1])
-        rel = np.interp(d, table[:, 0], table[:, 2])
-        return np.maximum(v + rng.standard_normal(len(d)) * rel * v, 0.0)
+    def reading(self, k: int) -> RangerReading:
+        """Ranger ``k``'s current data (copies, safe to keep)."""
+        s0, ns, r0, nr, laser = self.layout[k]
+        if laser:
+            return RangerReading(
+                self.ray_values[r0 : r0 + nr].copy(), self.ray_intensity[r0 : r0 + nr].copy()
+            )
+        return RangerReading(self.values[s0 : s0 + ns].copy(), self.intensity[s0 : s0 + ns].copy())
