@@ -144,19 +144,17 @@ class RayCaster:
         self._poses = np.asarray(poses, dtype=float)
         t = self.templates
         if len(t.edges) == 0:
-            self.current = self.static
             return
+        if self.current is self.static:  # first call: static rows, then the robots' rows
+            self.current = Segments.concat([self.static, t])
         p = self._poses[t.slot]
         c, s = np.cos(p[:, 2]), np.sin(p[:, 2])
         e = t.edges
-        moved = np.empty_like(e)
+        moved = self.current.edges[len(self.static.edges) :]
         moved[:, 0] = p[:, 0] + e[:, 0] * c - e[:, 1] * s
         moved[:, 1] = p[:, 1] + e[:, 0] * s + e[:, 1] * c
         moved[:, 2] = p[:, 0] + e[:, 2] * c - e[:, 3] * s
         moved[:, 3] = p[:, 1] + e[:, 2] * s + e[:, 3] * c
-        dyn = Segments(moved, t.model, t.slot, t.visible, t.ranger_return, t.color, t.zmin, t.zmax)
-        self.current = Segments.concat([self.static, dyn])
-        self._n_static = len(self.static.edges)
 
     # -- exact tests ----------------------------------------------------------------------
     @staticmethod
@@ -227,13 +225,21 @@ class RayCaster:
         nr = len(rays.ox)
         ns = len(self.static.edges)
         ne = len(self.current.edges) - ns
+        if ne and self.n_robots == 1 and bool(np.all(rays.slot == 0)):
+            ne = 0  # a lone robot's sensors never see its own body
+        static_brute = nr * ns <= BRUTE_FORCE_MAX_PAIRS
+        robot_brute = nr * ne <= BRUTE_FORCE_MAX_PAIRS
+        if static_brute and robot_brute:
+            if ns + ne:
+                yield "matrix", 0, self._brute_matrix(rays, 0, ns + ne)
+            return
         if ns:
-            if nr * ns <= BRUTE_FORCE_MAX_PAIRS:
+            if static_brute:
                 yield "matrix", 0, self._brute_matrix(rays, 0, ns)
             else:
                 yield ("pairs", *self._pair_distances(rays, *self._static_grid_pairs(rays)))
-        if ne > 0:
-            if nr * ne <= BRUTE_FORCE_MAX_PAIRS:
+        if ne:
+            if robot_brute:
                 yield "matrix", ns, self._brute_matrix(rays, ns, ns + ne)
             else:
                 yield ("pairs", *self._pair_distances(rays, *self._robot_pairs(rays)))

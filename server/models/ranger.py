@@ -150,11 +150,12 @@ class RangerArray:
         # padded (sensor, sample) -> ray index, -1 beyond a sensor's samples
         n_s = len(sens)
         width = max((s.samples for s in sens), default=1)
-        self.pad = np.full((n_s, width), -1, dtype=np.int64)
+        pad = np.full((n_s, width), -1, dtype=np.int64)
         counts = np.zeros(n_s, dtype=np.int64)
         for ray, k in enumerate(sensor_of):
-            self.pad[k, counts[k]] = ray
+            pad[k, counts[k]] = ray
             counts[k] += 1
+        self.pad = pad
         self.counts = counts
         self.reduce = np.array([REDUCTIONS.index(s.reduce) for s in sens], dtype=np.int8)
         # rays through each distinct lookup table
@@ -168,6 +169,9 @@ class RangerArray:
         self.is_lookup = np.zeros(n_s, dtype=bool)
         for _tab, rows in self.tables:
             self.is_lookup[self.sensor_of[rows]] = True
+        uniform = n_s > 0 and bool(np.all(counts == counts[0])) and bool(np.all(pad >= 0))
+        nearest = bool(np.all(self.reduce == _NEAREST)) and not self.is_lookup.any()
+        self.simple = pad if uniform and nearest else None
         self.ray_values = np.zeros(len(local))
         self.ray_intensity = np.zeros(len(local))
         self.values = np.zeros(n_s)
@@ -198,6 +202,11 @@ class RangerArray:
         inten = np.where(hit, caster.current.ranger_return[np.maximum(hits.seg, 0)], 0.0)
         self.ray_values, self.ray_intensity = v, inten
         # reduce samples per sensor
+        if self.simple is not None:  # every sensor: same samples, no table, nearest
+            j = np.argmin(v[self.simple], axis=1)
+            pick = self.simple[np.arange(len(j)), j]
+            self.values, self.intensity = v[pick], inten[pick]
+            return
         pad = self.pad
         valid = pad >= 0
         pv = np.where(valid, v[np.maximum(pad, 0)], np.nan)
