@@ -177,33 +177,47 @@ class RayCaster:
         z = rays.z[ri]
         return vis & ~own & (seg.zmin[si] <= z) & (seg.zmax[si] >= z)
 
-    def _brute_matrix(self, rays: Rays, lo: int, hi: int) -> np.ndarray:
-        """(R, hi-lo) distances of every ray to segments lo..hi; inf where no valid hit."""
+    def _brute_matrix(self, rays: Rays, lo: int, hi: int) -> tuple[np.ndarray, np.ndarray]:
+        """Distances (R, k) of every ray to the usable segments among lo..hi, and their indices.
+
+        Segments no ray can see (wrong kind, wrong height when all rays share one height, the
+        rays' own robot when all rays share one) are dropped before the matrix is formed.
+        """
         seg = self.current
-        e = seg.edges[lo:hi]
-        c, s = np.cos(rays.angle)[:, None], np.sin(rays.angle)[:, None]
-        ex, ey = e[:, 2] - e[:, 0], e[:, 3] - e[:, 1]
-        wx = e[None, :, 0] - rays.ox[:, None]
-        wy = e[None, :, 1] - rays.oy[:, None]
-        den = c * ey - s * ex
-        with np.errstate(divide="ignore", invalid="ignore"):
-            inv = 1.0 / den
-            t = (wx * ey - wy * ex) * inv
-            u = (wx * s - wy * c) * inv
-        ok = (t >= 0.0) & (u >= 0.0) & (u <= 1.0) & (t <= rays.length[:, None])
-        vis = seg.visible[rays.kind, lo:hi]
-        if not vis.all():
-            ok &= vis[None, :]
+        cols = np.arange(lo, hi)
+        keep = seg.visible[rays.kind, lo:hi].copy()
+        z_const = rays.kind == CAMERA or bool(np.all(rays.z == rays.z[0]))
+        if rays.kind != CAMERA and z_const:
+            keep &= (seg.zmin[lo:hi] <= rays.z[0]) & (seg.zmax[lo:hi] >= rays.z[0])
         sl = seg.slot[lo:hi]
-        if np.any(sl >= 0):
-            ok &= ~((sl[None, :] >= 0) & (sl[None, :] == rays.slot[:, None]))
-        if rays.kind != CAMERA and len(e):
-            z0, z1 = seg.zmin[lo:hi], seg.zmax[lo:hi]
-            if z0.max() > rays.z.min() or z1.min() < rays.z.max():
-                z = rays.z[:, None]
-                ok &= (z0[None, :] <= z) & (z1[None, :] >= z)
-        t[~ok] = np.inf  # also catches parallel rays (t is inf or nan there)
-        return t
+        one_owner = bool(np.all(rays.slot == rays.slot[0]))
+        if one_owner and rays.slot[0] >= 0:
+            keep &= sl != rays.slot[0]
+        if not keep.all():
+            cols = cols[keep]
+        e = seg.edges[cols]
+        x0, y0 = e[:, 0], e[:, 1]
+        ex, ey = e[:, 2] - x0, e[:, 3] - y0
+        c, s = np.cos(rays.angle), np.sin(rays.angle)
+        one = np.ones_like(c)
+        # The three (R, k) terms of the 2-D line intersection as small matrix products (one
+        # BLAS call each beats broadcasting for these shapes):
+        #   den = c*ey - s*ex,  tn = (x0*ey - y0*ex) - ox*ey + oy*ex,  un = s*x0 - c*y0 - b
+        den = np.column_stack([c, s]) @ np.vstack([ey, -ex])
+        tn = np.column_stack([one, rays.ox, rays.oy]) @ np.vstack([x0 * ey - y0 * ex, -ey, ex])
+        b = rays.ox * s - rays.oy * c
+        un = np.column_stack([s, c, b]) @ np.vstack([x0, -y0, -np.ones_like(x0)])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = tn / den
+            u = un / den
+        ok = (t >= 0.0) & (t <= rays.length[:, None]) & (u >= 0.0) & (u <= 1.0)
+        if not one_owner and np.any(sl >= 0):
+            s2 = seg.slot[cols]
+            ok &= ~((s2[None, :] >= 0) & (s2[None, :] == rays.slot[:, None]))
+        if not z_const:
+            z = rays.z[:, None]
+            ok &= (seg.zmin[cols][None, :] <= z) & (seg.zmax[cols][None, :] >= z)
+        return cols, np.where(ok, t, np.inf)  # parallel rays give inf/nan: not ok
 
     def _pair_distances(self, rays: Rays, ri: np.ndarray, si: np.ndarray):
         """Exact distances for candidate (ray, segment) pairs; only valid hits are kept."""
@@ -220,7 +234,7 @@ class RayCaster:
     def _sources(self, rays: Rays):
         """Hits from static segments and from robot bodies, each by the cheaper strategy.
 
-        Yields ("matrix", first segment index, (R, k) distances) or ("pairs", ri, si, t).
+        Yields ("matrix", segment indices (k,), (R, k) distances) or ("pairs", ri, si, t).
         """
         nr = len(rays.ox)
         ns = len(self.static.edges)
@@ -231,16 +245,16 @@ class RayCaster:
         robot_brute = nr * ne <= BRUTE_FORCE_MAX_PAIRS
         if static_brute and robot_brute:
             if ns + ne:
-                yield "matrix", 0, self._brute_matrix(rays, 0, ns + ne)
+                yield ("matrix", *self._brute_matrix(rays, 0, ns + ne))
             return
         if ns:
             if static_brute:
-                yield "matrix", 0, self._brute_matrix(rays, 0, ns)
+                yield ("matrix", *self._brute_matrix(rays, 0, ns))
             else:
                 yield ("pairs", *self._pair_distances(rays, *self._static_grid_pairs(rays)))
         if ne:
             if robot_brute:
-                yield "matrix", ns, self._brute_matrix(rays, ns, ns + ne)
+                yield ("matrix", *self._brute_matrix(rays, ns, ns + ne))
             else:
                 yield ("pairs", *self._pair_distances(rays, *self._robot_pairs(rays)))
 
@@ -252,14 +266,14 @@ class RayCaster:
         rows = np.arange(nr)
         for kind, *data in self._sources(rays):
             if kind == "matrix":
-                lo, t = data
+                cols, t = data
                 if t.shape[1] == 0:
                     continue
                 j = np.argmin(t, axis=1)
                 d = t[rows, j]
                 better = d < dist
                 dist[better] = d[better]
-                segi[better] = lo + j[better]
+                segi[better] = cols[j[better]]
             else:
                 ri, si, t = data
                 if len(t) == 0:
@@ -277,10 +291,10 @@ class RayCaster:
         rs, ss, ts = [np.zeros(0, dtype=np.int64)], [np.zeros(0, dtype=np.int64)], [np.zeros(0)]
         for kind, *data in self._sources(rays):
             if kind == "matrix":
-                lo, t = data
+                cols, t = data
                 ri, sj = np.nonzero(np.isfinite(t))
                 rs.append(ri)
-                ss.append(lo + sj)
+                ss.append(cols[sj])
                 ts.append(t[ri, sj])
             else:
                 rs.append(data[0])

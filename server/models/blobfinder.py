@@ -62,8 +62,6 @@ def load_blobfinder(e: Entity, m: BlobfinderModel) -> None:
 
 #: Stage's blobfinder assumes every blob is this tall (m) when it sizes blobs vertically.
 STAGE_BLOB_HEIGHT = 0.6
-#: Stage's colour-match tolerance on 0..1 channels.
-COLOR_EPS = 1e-5
 
 
 @dataclass
@@ -124,30 +122,24 @@ class BlobfinderArray:
     def _blobs(
         m: BlobfinderModel, seg: np.ndarray, col: np.ndarray, dist: np.ndarray
     ) -> list[Blob]:
-        """Stage's scan: runs of consecutive samples hitting one colour become blobs."""
+        """Stage's scan: runs of consecutive samples hitting one colour become blobs.
+
+        Colours are compared as packed 8-bit RGB (Stage compares floats within 1e-5; world
+        colours are 8-bit X11 names, so the two agree).
+        """
         w, h = m.width, m.height
-        out: list[Blob] = []
+        rgb8 = np.round(col * 255).astype(np.int64)
+        key = np.where(seg >= 0, (rgb8[:, 0] << 16) | (rgb8[:, 1] << 8) | rgb8[:, 2], -1)
+        cut = np.flatnonzero(key[1:] != key[:-1]) + 1
+        starts = np.concatenate([[0], cut])
+        ends = np.concatenate([cut, [w]]) - 1
+        wanted = {colors.pack_rgb(c): i for i, c in reversed(list(enumerate(m.channels)))}
         y_rads_per_pixel = m.fov / h
-        s = 0
-        while s < w:
-            if seg[s] < 0:
-                s += 1
+        out: list[Blob] = []
+        for s, e in zip(starts.tolist(), ends.tolist(), strict=True):
+            k = int(key[s])
+            if k < 0 or (wanted and k not in wanted):
                 continue
-            e = s
-            while e + 1 < w and seg[e + 1] >= 0 and np.all(np.abs(col[e + 1] - col[s]) < COLOR_EPS):
-                e += 1
-            rgb = col[s]
-            channel = 0
-            if m.channels:
-                match = [
-                    i
-                    for i, c in enumerate(m.channels)
-                    if np.all(np.abs(np.array(c[:3]) - rgb) < COLOR_EPS)
-                ]
-                if not match:
-                    s = e + 1
-                    continue
-                channel = match[0]
             rng = float(dist[s : e + 1].mean())
             start_y = math.atan2(STAGE_BLOB_HEIGHT / 2.0, rng)
             top = max(h // 2 - int(start_y / y_rads_per_pixel), 0)
@@ -156,8 +148,8 @@ class BlobfinderArray:
             dx, dy = right - left, top - bottom
             out.append(
                 Blob(
-                    id=channel,
-                    color=colors.pack_rgb((*rgb, 1.0)),
+                    id=wanted.get(k, 0),
+                    color=k,
                     area=abs(dx * dy),
                     x=left + dx // 2,
                     y=bottom + _trunc_div2(dy),
@@ -168,5 +160,4 @@ class BlobfinderArray:
                     range=rng,
                 )
             )
-            s = e + 1
         return out
