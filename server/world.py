@@ -112,7 +112,7 @@ class World:
             self.positions.append(m)
         self.robots: dict[str, PositionModel] = {m.name: m for m in self.positions}
         self.drive = PositionArray(self.positions)
-        self.goals = [(m, self._goal_polygon(m)) for m in self.models if m.goal]
+        self._set_goals()
         self.rangers = [m for m in self.models if isinstance(m, RangerModel)]
         self.blobfinders = [m for m in self.models if isinstance(m, BlobfinderModel)]
         self.cameras = [m for m in self.models if isinstance(m, CameraModel)]
@@ -401,7 +401,7 @@ class World:
             raise WorldFileError(self.wf.world.where("place_clearance"), str(err)) from None
         for idx, (x, y, a) in poses.items():
             self.models[idx].pose[[0, 1, 3]] = (x, y, a)
-        self.goals = [(m, self._goal_polygon(m)) for m, _ in self.goals]
+        self._set_goals()
         self._build_scene()
 
     def robot(self, name: str) -> PositionModel:
@@ -448,17 +448,25 @@ class World:
                 self.episode.collisions[self.positions[i].name] += 1
         self._judge()
 
+    def _set_goals(self) -> None:
+        """Goal zones in world coordinates, with bounding boxes for a cheap first test."""
+        self.goals = [(m, self._goal_polygon(m)) for m in self.models if m.goal]
+        self._goal_boxes = [
+            (m, p, p.min(axis=0), p.max(axis=0)) for m, polys in self.goals for p in polys
+        ]
+
     def _judge(self) -> None:
-        if self.goals and len(self.poses):
-            for _goal, polys in self.goals:
-                for poly in polys:
-                    inside = geometry.points_in_polygon(self.poses[:, :2], poly)
-                    if inside.any():
-                        i = int(np.nonzero(inside)[0][0])
-                        self.episode.status = GOAL
-                        self.episode.robot = self.positions[i].name
-                        self.episode.time = self.time
-                        return
+        xy = self.poses[:, :2]
+        for _m, poly, lo, hi in self._goal_boxes:
+            if not np.any(np.all((xy >= lo) & (xy <= hi), axis=1)):
+                continue
+            inside = geometry.points_in_polygon(xy, poly)
+            if inside.any():
+                i = int(np.nonzero(inside)[0][0])
+                self.episode.status = GOAL
+                self.episode.robot = self.positions[i].name
+                self.episode.time = self.time
+                return
         if self.quit_time > 0 and self.time >= self.quit_time - 1e-9:
             self.episode.status = TIMEOUT
             self.episode.time = self.time
