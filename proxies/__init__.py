@@ -1,1 +1,24 @@
-"""zenstage proxies."""
+"""zenstage's client library: libplayerc++'s API in Python, over Zenoh or in-process."""
+
+from .blobfinder import Blob, BlobfinderProxy
+from .camera import CameraProxy
+from .client import DeviceInfo, PlayerClient, PlayerError
+from .diffwheels import DiffWheelsProxy
+from .position2d import BBox3d, Pose3d, Position2dProxy
+from .ranger import RangerProxy
+from .simulation import SimulationProxy
+
+__all__ = [
+    "BBox3d",
+    "Blob",
+    "BlobfinderProxy",
+    "CameraProxy",
+    "DeviceInfo",
+    "DiffWheelsProxy",
+    "PlayerClient",
+    "PlayerError",
+    "Pose3d",
+    "Position2dProxy",
+    "RangerProxy",
+    "SimulationProxy",
+]

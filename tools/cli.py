@@ -64,6 +64,88 @@ def cmd_sim(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_serve(args: argparse.Namespace) -> int:
+    import signal
+
+    from ..server.service import ServeOptions, Service, ServiceError
+
+    w = _load_world(args.world, args.seed, args.quiet)
+    speedup = args.speedup if args.speedup is not None else w.speedup
+    opts = ServeOptions(
+        listen=args.listen,
+        name=args.name,
+        sync=args.speedup is None,
+        speedup=speedup,
+        zenoh_config=args.zenoh_config,
+        stay=args.stay,
+    )
+    try:
+        svc = Service(w, opts)
+    except ServiceError as e:
+        print(f"zenstage: {e}", file=sys.stderr)
+        return EXIT_USER_ERROR
+    mode = (
+        "lockstep"
+        if opts.sync
+        else (
+            f"free-running at {speedup:g}x real time"
+            if speedup > 0
+            else "free-running, as fast as possible"
+        )
+    )
+    print(
+        f'zenstage serve: world {w.path} as "{svc.prefix}" on {opts.listen} ({mode}, seed {w.seed})'
+    )
+    for name, devs in svc.dev.by_robot.items():
+        print(f"  robot {name}: " + ", ".join(f"{d.address} ({d.model.name})" for d in devs))
+    print("zenstage serve: ready", flush=True)
+
+    def on_signal(signum, frame):
+        svc.stop()
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    return svc.run()
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    import importlib.util
+
+    from ..proxies import PlayerClient, PlayerError
+
+    path = args.controller
+    spec = importlib.util.spec_from_file_location("zenstage_controller", path)
+    if spec is None or not path.endswith(".py"):
+        print(
+            f"zenstage: {path}: expected a Python file defining main(client, args)", file=sys.stderr
+        )
+        return EXIT_USER_ERROR
+    try:
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+    except FileNotFoundError:
+        print(f"zenstage: {path}: no such file", file=sys.stderr)
+        return EXIT_USER_ERROR
+    if not callable(getattr(module, "main", None)):
+        print(f"zenstage: {path}: defines no main(client, args)", file=sys.stderr)
+        return EXIT_USER_ERROR
+    try:
+        client = PlayerClient(
+            robot=args.robot, connect=args.connect, name=args.name, timeout=args.timeout
+        )
+    except PlayerError as e:
+        print(f"zenstage: {e.GetErrorStr()}", file=sys.stderr)
+        return EXIT_USER_ERROR
+    try:
+        rc = module.main(client, args)
+    except PlayerError as e:
+        print(f"zenstage: {e}", file=sys.stderr)
+        return 1
+    finally:
+        client.close()
+    return int(rc or 0)
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     from . import bench
 
@@ -99,6 +181,31 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("-q", "--quiet", action="store_true")
     s.set_defaults(func=cmd_sim)
 
+    v = sub.add_parser("serve", help="serve a world's devices over Zenoh")
+    v.add_argument("world")
+    v.add_argument("--listen", default="tcp/127.0.0.1:7447", help="Zenoh endpoint to listen on")
+    v.add_argument("--name", help="key prefix (default: the world file's stem)")
+    mode = v.add_mutually_exclusive_group()
+    mode.add_argument("--sync", action="store_true", help="lockstep with the clients (default)")
+    mode.add_argument(
+        "--speedup", type=float, help="free-running at this multiple of real time (<= 0: max)"
+    )
+    v.add_argument("--seed", type=int, default=0)
+    v.add_argument("--zenoh-config", help="a Zenoh JSON5 config file (routers, TLS, ACL)")
+    v.add_argument("--stay", action="store_true", help="keep serving after quit_time")
+    v.add_argument("-q", "--quiet", action="store_true")
+    v.set_defaults(func=cmd_serve)
+
+    u = sub.add_parser("run", help="run a controller file defining main(client, args)")
+    u.add_argument("controller", help="PATH.py")
+    u.add_argument("--robot", help="robot name (default: the only robot)")
+    u.add_argument("--connect", help="server endpoint (default tcp/127.0.0.1:7447)")
+    u.add_argument("--name", help="server name (key prefix) if several share the endpoint")
+    u.add_argument("--timeout", type=float, default=2.0, help="seconds to find the server")
+    u.add_argument("--steps", type=int, default=0, help="stop after this many steps (0: episode)")
+    u.add_argument("--seed", type=int, default=0, help="seed for the controller's own choices")
+    u.set_defaults(func=cmd_run)
+
     b = sub.add_parser("bench", help="benchmarks (print figures and ratios)")
     b.add_argument("what", choices=["step", "sensors"])
     b.add_argument("--json", action="store_true", help="print one JSON object")
@@ -108,7 +215,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args, extra = parser.parse_known_args(argv)
+    if extra and args.command != "run":
+        parser.error(f"unrecognized arguments: {' '.join(extra)}")
+    args.extra = extra  # a controller's own arguments (zenstage run)
     try:
         return args.func(args)
     except WorldFileError as e:

@@ -1,0 +1,340 @@
+"""``PlayerClient``: a connection to one robot of a zenstage server, libplayerc++ style.
+
+As in libplayerc++'s PULL mode, :meth:`PlayerClient.Read` blocks until the next step's data
+of every subscribed device has arrived and then updates all proxies at once. In lockstep (the
+default) Read also tells the server this client is done with the current step; the commands
+issued since the last Read travel with that message, so the server applies them atomically.
+
+The transport is Zenoh unless another is handed in (``server.inprocess.InProcessTransport``
+runs the same protocol against a World in this process).
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+import uuid
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+from . import wire
+
+#: Chosen defaults (seconds): how long to look for a server, a request's answer, a step's data.
+CONNECT_TIMEOUT = 2.0
+REQUEST_TIMEOUT = 5.0
+READ_TIMEOUT = 30.0
+
+
+class PlayerError(Exception):
+    """libplayerc++'s PlayerError: the function that failed and why."""
+
+    def __init__(self, fun: str = "", msg: str = "", code: int = -1) -> None:
+        self.fun, self.msg, self.code = fun, msg, code
+        super().__init__(f"{fun}: {msg}" if fun else msg)
+
+    def GetErrorStr(self) -> str:
+        return self.msg
+
+    def GetErrorFun(self) -> str:
+        return self.fun
+
+    def GetErrorCode(self) -> int:
+        return self.code
+
+
+@dataclass(frozen=True)
+class DeviceInfo:
+    """One entry of :meth:`PlayerClient.GetDeviceList` (Player's playerc_device_info_t)."""
+
+    robot: str
+    interface: str
+    index: int
+    model: str
+    drivername: str = "zenstage"
+
+    @property
+    def addr(self) -> str:
+        return f"{self.interface}:{self.index}"
+
+
+class Transport(Protocol):
+    """What a PlayerClient needs from the wire; see ZenohTransport and InProcessTransport."""
+
+    prefix: str
+    endpoint: str
+
+    def open(self, client_id: str, deliver) -> None: ...
+    def subscribe(self, robot: str, sync: bool) -> None: ...
+    def request(self, key: str, payload: bytes, timeout: float) -> bytes: ...
+    def command(self, key: str, payload: bytes) -> None: ...
+    def ready(self, tick: int, cmds: list[tuple[str, bytes]]) -> None: ...
+    def server_alive(self) -> bool: ...
+    def close(self) -> None: ...
+
+
+class PlayerClient:
+    """Connect to robot ``robot`` of the zenstage server at ``host:port``.
+
+    ``sync`` (default True) makes this client a lockstep participant: the server waits for it
+    every step. A passive client (``sync=False``: a viewer, a logger) never holds the clock.
+    """
+
+    def __init__(
+        self,
+        host: str = "localhost",
+        port: int = wire.DEFAULT_PORT,
+        robot: str | None = None,
+        timeout: float = CONNECT_TIMEOUT,
+        *,
+        name: str | None = None,
+        sync: bool = True,
+        transport: Transport | None = None,
+        connect: str | None = None,
+        zenoh_config: str | None = None,
+        read_timeout: float = READ_TIMEOUT,
+    ) -> None:
+        self.client_id = f"c{uuid.uuid4().hex[:10]}"
+        self.sync = sync
+        self._request_timeout = REQUEST_TIMEOUT
+        self._read_timeout = read_timeout
+        self._cond = threading.Condition()
+        self._incoming: dict[tuple[str, int], dict] = {}
+        self._clock_in: dict | None = None
+        self._clock: dict = {"tick": -1, "step": 0, "time": 0.0, "done": False, "episode": {}}
+        self._proxies: list[Any] = []
+        self._pending: dict[str, bytes] = {}
+        self._first_read = True
+        self._closed = False
+        if transport is None:
+            from .zenoh_transport import ZenohTransport
+
+            transport = ZenohTransport(
+                connect or wire.endpoint(host, port), timeout, name, zenoh_config
+            )
+        self.transport = transport
+        self.host, self.port = host, port
+        transport.open(self.client_id, self._deliver)
+        info = wire.unpack(
+            self._raw_request(wire.sim_request_key(transport.prefix, wire.SIM_DEVICES), {})
+        )
+        self.world = info.get("world")
+        self.interval = float(info.get("interval", 0.1))
+        robots: dict[str, list] = info.get("robots", {})
+        self.robots = sorted(robots)
+        if robot is None:
+            if len(robots) != 1:
+                self.close()
+                raise PlayerError(
+                    "PlayerClient",
+                    f"server {transport.prefix} has robots {', '.join(self.robots) or 'none'}: "
+                    "choose one with robot=NAME",
+                )
+            robot = self.robots[0]
+        if robot not in robots:
+            self.close()
+            raise PlayerError(
+                "PlayerClient",
+                f'unknown robot "{robot}" (known: {", ".join(self.robots) or "none"})',
+            )
+        self.robot = robot
+        self._devices = [DeviceInfo(robot, i, int(n), m) for i, n, m in robots[robot]]
+        transport.subscribe(robot, sync)
+        snap = wire.unpack(
+            self._raw_request(
+                wire.sim_request_key(transport.prefix, wire.SIM_SNAPSHOT),
+                {"robot": robot, "client": self.client_id, "sync": sync},
+            )
+        )
+        for key, payload in snap.get("messages", []):
+            self._deliver(key, payload)
+
+    # -- plumbing ---------------------------------------------------------------------------
+    @property
+    def prefix(self) -> str:
+        return self.transport.prefix
+
+    def _deliver(self, key: str, payload: bytes) -> None:
+        """Called by the transport for every data and clock message."""
+        try:
+            msg = wire.unpack(payload, key)
+        except wire.WireError:
+            with self._cond:  # e.g. the transport waking a Read whose server went away
+                self._cond.notify_all()
+            return
+        parts = key.split("/")
+        with self._cond:
+            if key.endswith("/sim/clock"):
+                if self._clock_in is None or msg.get("tick", -1) >= self._clock_in.get("tick", -1):
+                    self._clock_in = msg
+            elif len(parts) == 5 and parts[1] == getattr(self, "robot", None):
+                self._incoming[(parts[2], int(parts[3]))] = msg
+            else:
+                return
+            self._cond.notify_all()
+
+    def _raw_request(self, key: str, msg: dict) -> bytes:
+        try:
+            return self.transport.request(key, wire.pack(msg), self._request_timeout)
+        except PlayerError:
+            raise
+        except Exception as e:
+            raise PlayerError("PlayerClient", f"request {key} failed: {e}") from None
+
+    def _request(self, fun: str, key: str, msg: dict | None = None) -> dict:
+        try:
+            return wire.unpack(
+                self.transport.request(key, wire.pack(msg or {}), self._request_timeout)
+            )
+        except PlayerError as e:
+            raise PlayerError(fun, e.msg) from None
+
+    def _command(self, key: str, msg: dict) -> None:
+        payload = wire.pack(msg)
+        if self.sync:
+            self._pending[key] = payload  # the latest command per device wins
+        else:
+            self.transport.command(key, payload)
+
+    def _register(self, proxy) -> None:
+        if not any(
+            d.interface == proxy.interface and d.index == proxy.index for d in self._devices
+        ):
+            have = ", ".join(d.addr for d in self._devices)
+            raise PlayerError(
+                type(proxy).__name__,
+                f"robot {self.robot} has no {proxy.interface}:{proxy.index} (devices: {have})",
+            )
+        self._proxies.append(proxy)
+        msg = self._incoming.get((proxy.interface, proxy.index))
+        if msg is not None and not self._first_read:
+            proxy._update(msg)
+
+    def _ready_for(self, target: int) -> bool:
+        c = self._clock_in
+        if c is None or c.get("tick", -1) < target:
+            return False
+        for p in self._proxies:
+            m = self._incoming.get((p.interface, p.index))
+            if m is None or m.get("tick", -1) < target:
+                return False
+        return True
+
+    # -- libplayerc++ API --------------------------------------------------------------------
+    def Read(self) -> None:
+        """Block until every subscribed device has the next step's data, then update proxies.
+
+        The first Read returns the state found on connecting. Once the episode has ended (goal
+        or quit_time) no new step comes and Read returns at once with the final data.
+        """
+        if self._closed:
+            raise PlayerError("PlayerClient::Read()", "client is closed")
+        with self._cond:
+            if self._first_read:
+                target = self._clock_in.get("tick", 0) if self._clock_in else 0
+            else:
+                target = self._clock["tick"] + 1
+            ended = bool(self._clock.get("done")) and not self._first_read
+        if not self._first_read:
+            cmds = list(self._pending.items())
+            self._pending.clear()
+            if self.sync:
+                self.transport.ready(self._clock["tick"], cmds)
+        deadline = time.monotonic() + self._read_timeout
+        with self._cond:
+            while not self._ready_for(target):
+                if ended and self._clock_in is not None and self._clock_in.get("done"):
+                    break
+                if not self.transport.server_alive():
+                    raise PlayerError(
+                        "PlayerClient::Read()",
+                        f"server {self.prefix} at {self.transport.endpoint} is gone",
+                    )
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    raise PlayerError(
+                        "PlayerClient::Read()",
+                        f"no data from {self.prefix} for {self._read_timeout:g} s",
+                    )
+                self._cond.wait(min(left, 0.1))
+            self._adopt()
+        self._first_read = False
+
+    def _adopt(self) -> None:
+        if self._clock_in is not None:
+            self._clock = self._clock_in
+        for p in self._proxies:
+            m = self._incoming.get((p.interface, p.index))
+            if m is not None:
+                p._update(m)
+
+    def Peek(self, timeout: int = 0) -> bool:
+        """True if new data is waiting (waits up to ``timeout`` ms)."""
+        deadline = time.monotonic() + timeout / 1000.0
+        with self._cond:
+            while True:
+                c = self._clock_in
+                if self._first_read or (c is not None and c.get("tick", -1) > self._clock["tick"]):
+                    return True
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    return False
+                self._cond.wait(left)
+
+    def ReadIfWaiting(self) -> None:
+        if self.Peek():
+            self.Read()
+
+    def SetRequestTimeout(self, seconds: float) -> None:
+        self._request_timeout = float(seconds)
+
+    def SetReadTimeout(self, seconds: float) -> None:
+        """zenstage: how long Read waits for a step before raising PlayerError."""
+        self._read_timeout = float(seconds)
+
+    def GetDeviceList(self) -> list[DeviceInfo]:
+        return list(self._devices)
+
+    def RequestDeviceList(self) -> None:
+        """Devices are fixed by the world file; kept for libplayerc++ compatibility."""
+
+    def GetHostname(self) -> str:
+        return self.host
+
+    def GetPort(self) -> int:
+        return self.port
+
+    def Connected(self) -> bool:
+        return not self._closed and self.transport.server_alive()
+
+    # -- zenstage extras ---------------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        """Sim time of the data last read (s)."""
+        return float(self._clock.get("time", 0.0))
+
+    @property
+    def step(self) -> int:
+        return int(self._clock.get("step", 0))
+
+    @property
+    def episode(self) -> dict:
+        """Episode state of the data last read: status, robot, time, collisions."""
+        return dict(self._clock.get("episode", {}))
+
+    @property
+    def done(self) -> bool:
+        return bool(self._clock.get("done"))
+
+    def close(self) -> None:
+        if not self._closed:
+            self._closed = True
+            self.transport.close()
+
+    def __enter__(self) -> PlayerClient:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __str__(self) -> str:
+        return f"{self.host}: {self.port}"

@@ -1,0 +1,182 @@
+"""The wire contract between zenstage servers and clients: key expressions and msgpack schemas.
+
+Both sides import this module and nothing else of each other. Every payload is a msgpack map
+with ``"v": SCHEMA_VERSION``; arrays travel as little-endian float32 / uint8 bytes.
+
+Keys (``<p>`` is the server's name, by default the world file's stem)::
+
+    <p>/<robot>/<interface>/<index>/data     server -> clients, one sample per step
+    <p>/<robot>/<interface>/<index>/cmd      clients -> server (applied at the next step)
+    <p>/<robot>/<interface>/<index>/req/<r>  queryable: geometry, configuration, odometry...
+    <p>/sim/clock                            step, sim time, episode state
+    <p>/sim/ready                            lockstep: "done with step k" (+ that step's commands)
+    <p>/sim/req/<r>                          simulation: devices, poses, reset(seed), episode
+    <p>/alive/server                         liveliness token of the server
+    <p>/alive/sync/<client>                  liveliness token of a lockstep client
+    <p>/alive/client/<client>                liveliness token of a passive client
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import msgpack
+import numpy as np
+
+SCHEMA_VERSION = 1
+#: Largest payload a server accepts (bytes). Chosen: a 640x480 RGB image is 0.9 MB.
+MAX_PAYLOAD = 4 * 1024 * 1024
+DEFAULT_PORT = 7447
+DEFAULT_HOST = "127.0.0.1"
+
+INTERFACES = ("position2d", "ranger", "blobfinder", "camera", "diffwheels", "simulation")
+
+# request names
+REQ_GEOM = "geom"
+REQ_CONFIG = "config"
+REQ_SET_CONFIG = "set_config"
+REQ_SET_ODOM = "set_odom"
+REQ_MOTOR_POWER = "motor_power"
+REQ_POWER = "power"
+REQ_SET_ENCODERS = "set_encoders"
+SIM_DEVICES = "devices"
+SIM_GET_POSE = "get_pose"
+SIM_SET_POSE = "set_pose"
+SIM_RESET = "reset"
+SIM_EPISODE = "episode"
+SIM_SNAPSHOT = "snapshot"
+
+
+class WireError(ValueError):
+    """A payload that does not follow the schema; the message names what was expected."""
+
+
+def endpoint(host: str = DEFAULT_HOST, port: int = DEFAULT_PORT) -> str:
+    """Zenoh locator of a zenstage server (``tcp/HOST:PORT``)."""
+    if host == "localhost":
+        host = "127.0.0.1"
+    return f"tcp/{host}:{port}"
+
+
+def device_key(prefix: str, robot: str, interface: str, index: int, leaf: str) -> str:
+    return f"{prefix}/{robot}/{interface}/{index}/{leaf}"
+
+
+def request_key(prefix: str, robot: str, interface: str, index: int, req: str) -> str:
+    return f"{prefix}/{robot}/{interface}/{index}/req/{req}"
+
+
+def clock_key(prefix: str) -> str:
+    return f"{prefix}/sim/clock"
+
+
+def ready_key(prefix: str) -> str:
+    return f"{prefix}/sim/ready"
+
+
+def sim_request_key(prefix: str, req: str) -> str:
+    return f"{prefix}/sim/req/{req}"
+
+
+def server_token(prefix: str) -> str:
+    return f"{prefix}/alive/server"
+
+
+def client_token(prefix: str, client: str, sync: bool) -> str:
+    return f"{prefix}/alive/{'sync' if sync else 'client'}/{client}"
+
+
+@dataclass(frozen=True)
+class DeviceKey:
+    """A parsed ``<p>/<robot>/<interface>/<index>/<leaf>[/<req>]`` key."""
+
+    prefix: str
+    robot: str
+    interface: str
+    index: int
+    leaf: str
+    req: str | None = None
+
+
+def parse_device_key(key: str) -> DeviceKey:
+    parts = key.split("/")
+    if len(parts) not in (5, 6) or parts[-1 if len(parts) == 5 else -2] not in (
+        "data",
+        "cmd",
+        "req",
+    ):
+        raise WireError(f"key {key!r}: expected <prefix>/<robot>/<interface>/<index>/<leaf>")
+    if parts[2] not in INTERFACES:
+        raise WireError(f"key {key!r}: unknown interface {parts[2]!r}")
+    try:
+        index = int(parts[3])
+    except ValueError:
+        raise WireError(f"key {key!r}: device index must be an integer") from None
+    if len(parts) == 6:
+        if parts[4] != "req":
+            raise WireError(f"key {key!r}: expected .../req/<request>")
+        return DeviceKey(parts[0], parts[1], parts[2], index, "req", parts[5])
+    return DeviceKey(parts[0], parts[1], parts[2], index, parts[4])
+
+
+# ------------------------------------------------------------------------------------------
+# Encoding
+# ------------------------------------------------------------------------------------------
+def pack(msg: dict[str, Any]) -> bytes:
+    """A schema message -> bytes (adds the version)."""
+    return msgpack.packb({"v": SCHEMA_VERSION, **msg}, use_bin_type=True)
+
+
+def unpack(data: bytes | bytearray | memoryview | None, what: str = "payload") -> dict[str, Any]:
+    """Bytes -> a schema message; anything else raises WireError naming what was wrong."""
+    if data is None:
+        return {"v": SCHEMA_VERSION}
+    if len(data) > MAX_PAYLOAD:
+        raise WireError(f"{what}: {len(data)} bytes is over the {MAX_PAYLOAD} byte limit")
+    try:
+        msg = msgpack.unpackb(bytes(data), raw=False, strict_map_key=True)
+    except Exception as e:  # msgpack raises several unrelated types
+        raise WireError(f"{what}: not msgpack ({type(e).__name__})") from None
+    if not isinstance(msg, dict):
+        raise WireError(f"{what}: expected a msgpack map, got {type(msg).__name__}")
+    v = msg.get("v")
+    if v != SCHEMA_VERSION:
+        raise WireError(f"{what}: schema version {v!r}, expected {SCHEMA_VERSION}")
+    return msg
+
+
+def f32(a: np.ndarray | list[float]) -> bytes:
+    return np.asarray(a, dtype="<f4").tobytes()
+
+
+def from_f32(b: bytes, what: str = "array") -> np.ndarray:
+    if not isinstance(b, (bytes, bytearray)) or len(b) % 4:
+        raise WireError(f"{what}: expected float32 bytes")
+    return np.frombuffer(b, dtype="<f4").astype(float)
+
+
+def number(msg: dict, key: str, what: str) -> float:
+    x = msg.get(key)
+    if isinstance(x, bool) or not isinstance(x, (int, float)):
+        raise WireError(f"{what}: '{key}' must be a number")
+    x = float(x)
+    if not np.isfinite(x):
+        raise WireError(f"{what}: '{key}' must be finite")
+    return x
+
+
+def numbers(msg: dict, key: str, n: int, what: str) -> list[float]:
+    xs = msg.get(key)
+    if not isinstance(xs, (list, tuple)) or len(xs) != n:
+        raise WireError(f"{what}: '{key}' must be a list of {n} numbers")
+    out = []
+    for x in xs:
+        if isinstance(x, bool) or not isinstance(x, (int, float)) or not np.isfinite(x):
+            raise WireError(f"{what}: '{key}' must be a list of {n} finite numbers")
+        out.append(float(x))
+    return out
+
+
+#: Field order of a blob on the wire (Player's player_blobfinder_blob_t).
+BLOB_FIELDS = ("id", "color", "area", "x", "y", "left", "right", "top", "bottom", "range")

@@ -1,0 +1,149 @@
+"""The Zenoh transport of PlayerClient: a client-mode session to a zenstage server."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import threading
+import time
+
+import zenoh
+
+from . import wire
+from .client import PlayerError
+
+
+def _config(endpoint: str, file: str | None) -> zenoh.Config:
+    if file:
+        try:
+            cfg = zenoh.Config.from_file(file)
+        except Exception as e:
+            raise PlayerError("PlayerClient", f"{file}: not a usable Zenoh config ({e})") from None
+    else:
+        cfg = zenoh.Config()
+        cfg.insert_json5("scouting/multicast/enabled", "false")
+    cfg.insert_json5("mode", '"client"')
+    cfg.insert_json5("connect/endpoints", json.dumps([endpoint]))
+    return cfg
+
+
+class ZenohTransport:
+    """Finds the server at ``endpoint`` (retrying for ``timeout`` s) and talks to it."""
+
+    def __init__(
+        self, endpoint: str, timeout: float, name: str | None = None, config: str | None = None
+    ) -> None:
+        self.endpoint = endpoint
+        self.timeout = timeout
+        self.name = name
+        self.config_file = config
+        self.prefix = name or ""
+        self.session: zenoh.Session | None = None
+        self._alive = threading.Event()
+        self._entities: list = []
+        self._token = None
+
+    def _fail(self) -> PlayerError:
+        return PlayerError(
+            "PlayerClient",
+            f"no zenstage server at {self.endpoint} after {self.timeout:.1f} s "
+            "(start one with: zenstage serve WORLD)",
+        )
+
+    def open(self, client_id: str, deliver) -> None:
+        self.client_id = client_id
+        self.deliver = deliver
+        deadline = time.monotonic() + self.timeout
+        cfg = _config(self.endpoint, self.config_file)
+        while True:
+            try:
+                self.session = zenoh.open(cfg)
+                break
+            except Exception:
+                if time.monotonic() >= deadline:
+                    raise self._fail() from None
+                time.sleep(0.1)
+        servers: list[str] = []
+        while True:
+            left = max(0.05, deadline - time.monotonic())
+            replies = self.session.liveliness().get("*/alive/server", timeout=min(left, 0.5))
+            servers = sorted({str(r.ok.key_expr).split("/")[0] for r in replies if r.ok})
+            if (self.name and self.name in servers) or (not self.name and servers):
+                break
+            if time.monotonic() >= deadline:
+                self.close()
+                if servers and self.name:
+                    raise PlayerError(
+                        "PlayerClient",
+                        f'no server named "{self.name}" at {self.endpoint} '
+                        f"(serving: {', '.join(servers)})",
+                    )
+                raise self._fail()
+        if not self.name:
+            if len(servers) > 1:
+                self.close()
+                raise PlayerError(
+                    "PlayerClient",
+                    f"several servers at {self.endpoint} ({', '.join(servers)}): pass name=",
+                )
+            self.prefix = servers[0]
+        self._alive.set()
+        self._entities.append(
+            self.session.liveliness().declare_subscriber(
+                wire.server_token(self.prefix), self._on_server_token
+            )
+        )
+
+    def _on_server_token(self, sample: zenoh.Sample) -> None:
+        if sample.kind == zenoh.SampleKind.DELETE:
+            self._alive.clear()
+            self.deliver(wire.clock_key(self.prefix), b"")  # wake a waiting Read
+
+    def subscribe(self, robot: str, sync: bool) -> None:
+        s = self.session
+        p = self.prefix
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            self.deliver(str(sample.key_expr), sample.payload.to_bytes())
+
+        self._entities.append(s.declare_subscriber(f"{p}/{robot}/*/*/data", on_sample))
+        self._entities.append(s.declare_subscriber(wire.clock_key(p), on_sample))
+        self._ready_pub = s.declare_publisher(wire.ready_key(p))
+        self._token = s.liveliness().declare_token(wire.client_token(p, self.client_id, sync))
+
+    def request(self, key: str, payload: bytes, timeout: float) -> bytes:
+        if not self._alive.is_set():
+            raise PlayerError("PlayerClient", f"server {self.prefix} at {self.endpoint} is gone")
+        replies = list(self.session.get(key, payload=payload, timeout=timeout))
+        for r in replies:
+            if r.ok is not None:
+                return r.ok.payload.to_bytes()
+            err = r.err.payload.to_bytes()
+            try:
+                text = wire.unpack(err).get("error", "error")
+            except wire.WireError:
+                text = err.decode("utf-8", "replace")
+            raise PlayerError("PlayerClient", str(text))
+        raise PlayerError("PlayerClient", f"no answer to {key} within {timeout:g} s")
+
+    def command(self, key: str, payload: bytes) -> None:
+        self.session.put(key, payload)
+
+    def ready(self, tick: int, cmds: list[tuple[str, bytes]]) -> None:
+        self._ready_pub.put(
+            wire.pack({"client": self.client_id, "tick": tick, "cmds": [list(c) for c in cmds]})
+        )
+
+    def server_alive(self) -> bool:
+        return self._alive.is_set()
+
+    def close(self) -> None:
+        if self.session is None:
+            return
+        with contextlib.suppress(Exception):
+            if self._token is not None:
+                self._token.undeclare()
+        with contextlib.suppress(Exception):
+            self.session.close()
+        self.session = None
+        self._alive.clear()

@@ -1,0 +1,72 @@
+"""The in-process transport: PlayerClient's protocol against a World in this process.
+
+For the GA's thousands of evaluations and for fast tests. It speaks exactly the messages of
+``server/devices.py`` that the Zenoh server publishes, so a seed gives the same trajectory
+over both. Lockstep only, with this one client: ``ready`` steps the world and delivers the new
+step's data before it returns.
+"""
+
+from __future__ import annotations
+
+from ..proxies import wire
+from ..proxies.client import PlayerError
+from .devices import DeviceServer
+from .world import World
+
+
+class InProcessTransport:
+    """Hand to ``PlayerClient(transport=InProcessTransport(world))``."""
+
+    endpoint = "in-process"
+
+    def __init__(self, world: World, name: str | None = None) -> None:
+        self.world = world
+        self.dev = DeviceServer(world, name or world.name)
+        self.prefix = self.dev.prefix
+        self._deliver = None
+        self._robot: str | None = None
+        self._open = False
+
+    def open(self, client_id: str, deliver) -> None:
+        self._deliver = deliver
+        self._open = True
+
+    def subscribe(self, robot: str, sync: bool) -> None:
+        self._robot = robot
+
+    def request(self, key: str, payload: bytes, timeout: float) -> bytes:
+        try:
+            parts = key.split("/")
+            if len(parts) == 4 and parts[1] == "sim" and parts[2] == "req":
+                out = self.dev.sim_request(parts[3], payload)
+                if parts[3] == wire.SIM_RESET:
+                    self._publish()
+                return out
+            return self.dev.request(key, payload)
+        except wire.WireError as e:
+            raise PlayerError("PlayerClient", str(e)) from None
+
+    def command(self, key: str, payload: bytes) -> None:
+        try:
+            self.dev.command(key, payload)
+        except wire.WireError as e:
+            raise PlayerError("PlayerClient", str(e)) from None
+
+    def ready(self, tick: int, cmds: list[tuple[str, bytes]]) -> None:
+        for key, payload in cmds:
+            self.command(key, payload)
+        if tick >= self.dev.tick and not self.world.done:
+            self.world.step()
+            self.dev.tick += 1
+        self._publish()
+
+    def _publish(self) -> None:
+        if self._deliver is not None and self._robot is not None:
+            for key, payload in self.dev.all_data(self._robot):
+                self._deliver(key, payload)
+
+    def server_alive(self) -> bool:
+        return self._open
+
+    def close(self) -> None:
+        self._open = False

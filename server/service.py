@@ -1,0 +1,296 @@
+"""The Zenoh device server: a World's devices on Zenoh keys, in lockstep or free-running.
+
+Lockstep (``sync``): the server publishes step k (every device's data, then the clock), waits
+until every registered lockstep client has said it is done with k (``<p>/sim/ready``, carrying
+that client's commands) or has lost its liveliness token, then steps. With no lockstep client
+the clock stands still. Free-running: the world steps every ``interval_sim / speedup`` seconds
+(``speedup <= 0``: as fast as possible) whatever the clients do.
+
+Every input is untrusted: a malformed or oversized payload, an unknown key or a command for a
+device that does not exist is dropped, counted and logged once per source; the server never
+dies of input. The simulation is only touched under ``self.lock``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import sys
+import threading
+import time
+from collections import Counter
+from dataclasses import dataclass
+
+import zenoh
+
+from ..proxies import wire
+from .devices import DeviceServer
+from .world import World
+
+#: Chosen: how long a lockstep wait sleeps between checks for stop requests (s).
+WAIT_SLICE = 0.05
+#: Chosen: after ``quit_time`` the server lingers this long so clients read the final state.
+LINGER_S = 0.5
+
+
+class ServiceError(Exception):
+    """A server that cannot start (bad endpoint, port in use): a one-line message."""
+
+
+@dataclass
+class ServeOptions:
+    listen: str = wire.endpoint()
+    name: str | None = None
+    sync: bool = True
+    speedup: float = 1.0
+    zenoh_config: str | None = None
+    stay: bool = False  # keep serving after quit_time (for tools that reset episodes)
+
+
+def zenoh_config(
+    mode: str,
+    listen: list[str] | None = None,
+    connect: list[str] | None = None,
+    file: str | None = None,
+) -> zenoh.Config:
+    """A Zenoh config: ``file`` (JSON5) if given, else loopback-only with no scouting."""
+    if file:
+        try:
+            cfg = zenoh.Config.from_file(file)
+        except Exception as e:
+            raise ServiceError(f"{file}: not a usable Zenoh config ({e})") from None
+    else:
+        cfg = zenoh.Config()
+        cfg.insert_json5("scouting/multicast/enabled", "false")
+        cfg.insert_json5("scouting/gossip/enabled", "true")
+    cfg.insert_json5("mode", json.dumps(mode))
+    if listen:
+        cfg.insert_json5("listen/endpoints", json.dumps(listen))
+    if connect:
+        cfg.insert_json5("connect/endpoints", json.dumps(connect))
+    return cfg
+
+
+class Service:
+    """Serve ``world`` on Zenoh until :meth:`stop` (or ``quit_time`` unless ``stay``)."""
+
+    def __init__(self, world: World, opts: ServeOptions, log=None) -> None:
+        self.world = world
+        self.opts = opts
+        self.prefix = opts.name or world.name
+        self.log = log or (lambda s: print(s, file=sys.stderr, flush=True))
+        try:
+            self.dev = DeviceServer(world, self.prefix)
+        except ValueError as e:
+            raise ServiceError(str(e)) from None
+        self.lock = threading.RLock()
+        self.cond = threading.Condition(self.lock)
+        self.sync_clients: set[str] = set()
+        self.ready: dict[str, int] = {}
+        self.dropped: Counter[str] = Counter()
+        self._logged: set[str] = set()
+        self._stop = threading.Event()
+        cfg = zenoh_config("router", listen=[opts.listen], file=opts.zenoh_config)
+        try:
+            self.session = zenoh.open(cfg)
+        except Exception as e:
+            msg = str(e).split(" at /")[0]
+            if "Address already in use" in msg:
+                msg = f"{opts.listen} is already in use (another zenstage serve?)"
+            raise ServiceError(f"cannot listen on {opts.listen}: {msg}") from None
+        s = self.session
+        self.publishers = {}
+        for devs in self.dev.by_robot.values():
+            for d in devs:
+                k = self.dev.key(d)
+                self.publishers[k] = s.declare_publisher(k)
+        self.clock_pub = s.declare_publisher(wire.clock_key(self.prefix))
+        p = self.prefix
+        self._subs = [
+            s.declare_subscriber(
+                f"{p}/*/*/*/cmd", self._on_command, allowed_origin=zenoh.Locality.REMOTE
+            ),
+            s.declare_subscriber(
+                wire.ready_key(p), self._on_ready, allowed_origin=zenoh.Locality.REMOTE
+            ),
+            s.declare_subscriber(f"{p}/**", self._on_any, allowed_origin=zenoh.Locality.REMOTE),
+            s.liveliness().declare_subscriber(f"{p}/alive/sync/*", self._on_token, history=True),
+        ]
+        self._queryables = [
+            s.declare_queryable(f"{p}/*/*/*/req/*", self._on_device_request),
+            s.declare_queryable(f"{p}/sim/req/*", self._on_sim_request),
+        ]
+        self.token = s.liveliness().declare_token(wire.server_token(p))
+
+    # -- input handlers (Zenoh threads) ---------------------------------------------------
+    def _drop(self, source: str, reason: str) -> None:
+        with self.lock:
+            self.dropped[source] += 1
+            first = source not in self._logged
+            self._logged.add(source)
+        if first:
+            self.log(
+                f"zenstage serve: dropped input from {source}: {reason} (further drops counted)"
+            )
+
+    def _on_command(self, sample: zenoh.Sample) -> None:
+        key = str(sample.key_expr)
+        try:
+            payload = sample.payload.to_bytes()
+            with self.lock:
+                self.dev.command(key, payload)
+        except wire.WireError as e:
+            self._drop(key, str(e))
+        except Exception as e:  # never die of input
+            self._drop(key, f"{type(e).__name__}: {e}")
+
+    def _on_ready(self, sample: zenoh.Sample) -> None:
+        source = str(sample.key_expr)
+        try:
+            msg = wire.unpack(sample.payload.to_bytes(), "ready")
+            client = msg.get("client")
+            tick = msg.get("tick")
+            cmds = msg.get("cmds", [])
+            if (
+                not isinstance(client, str)
+                or not isinstance(tick, int)
+                or not isinstance(cmds, list)
+            ):
+                raise wire.WireError("ready: expected client (str), tick (int), cmds (list)")
+            source = f"{source} ({client})"
+            with self.cond:
+                for item in cmds:
+                    if not (isinstance(item, list) and len(item) == 2 and isinstance(item[0], str)):
+                        raise wire.WireError("ready: each command must be [key, payload]")
+                    try:
+                        self.dev.command(item[0], item[1])
+                    except wire.WireError as e:
+                        self._drop(f"{item[0]} ({client})", str(e))
+                self.ready[client] = max(tick, self.ready.get(client, -1))
+                self.sync_clients.add(client)
+                self.cond.notify_all()
+        except wire.WireError as e:
+            self._drop(source, str(e))
+        except Exception as e:
+            self._drop(source, f"{type(e).__name__}: {e}")
+
+    def _on_any(self, sample: zenoh.Sample) -> None:
+        """Anything put under the prefix that no other handler owns is an unknown key."""
+        key = str(sample.key_expr)
+        parts = key.split("/")
+        if key == wire.ready_key(self.prefix) or (len(parts) == 5 and parts[4] == "cmd"):
+            return  # _on_ready / _on_command own these
+        reason = "clients do not publish data" if parts[-1] in ("data", "clock") else "unknown key"
+        self._drop(key, reason)
+
+    def _on_token(self, sample: zenoh.Sample) -> None:
+        client = str(sample.key_expr).rsplit("/", 1)[-1]
+        with self.cond:
+            if sample.kind == zenoh.SampleKind.DELETE:
+                self.sync_clients.discard(client)
+                self.ready.pop(client, None)
+            else:
+                self.sync_clients.add(client)
+            self.cond.notify_all()
+
+    def _reply(self, query: zenoh.Query, fn) -> None:
+        key = str(query.key_expr)
+        try:
+            payload = query.payload.to_bytes() if query.payload is not None else None
+            with self.lock:
+                out = fn(key, payload)
+            query.reply(query.key_expr, out)
+        except wire.WireError as e:
+            self._drop(key, str(e))
+            query.reply_err(wire.pack({"error": str(e)}))
+        except Exception as e:
+            self._drop(key, f"{type(e).__name__}: {e}")
+            query.reply_err(wire.pack({"error": f"internal error: {type(e).__name__}: {e}"}))
+
+    def _on_device_request(self, query: zenoh.Query) -> None:
+        self._reply(query, self.dev.request)
+
+    def _on_sim_request(self, query: zenoh.Query) -> None:
+        def handle(key: str, payload: bytes | None) -> bytes:
+            req = key.rsplit("/", 1)[-1]
+            if req == wire.SIM_SNAPSHOT:
+                msg = wire.unpack(payload, "snapshot")
+                client = msg.get("client")
+                if msg.get("sync") and isinstance(client, str):
+                    self.sync_clients.add(client)  # registered before it sees this step
+            if req == "stats":
+                return wire.pack({"dropped": dict(self.dropped), "tick": self.dev.tick})
+            out = self.dev.sim_request(req, payload)
+            if req == wire.SIM_RESET:
+                self._publish()
+                self.cond.notify_all()
+            return out
+
+        self._reply(query, handle)
+
+    # -- the loop ---------------------------------------------------------------------------
+    def _publish(self) -> None:
+        """Publish every device's data and the clock (caller holds the lock)."""
+        for key, payload in self.dev.all_data():
+            if key in self.publishers:
+                self.publishers[key].put(payload)
+        self.clock_pub.put(self.dev.clock())
+
+    def stop(self) -> None:
+        self._stop.set()
+        with self.cond:
+            self.cond.notify_all()
+
+    def _all_ready(self) -> bool:
+        t = self.dev.tick
+        return bool(self.sync_clients) and all(
+            self.ready.get(c, -1) >= t for c in self.sync_clients
+        )
+
+    def _advance(self) -> None:
+        self.world.step()
+        self.dev.tick += 1
+        self._publish()
+
+    def run(self) -> int:
+        """Serve until stopped (or ``quit_time``, unless ``stay``); returns the exit code."""
+        w = self.world
+        with self.lock:
+            self._publish()
+        period = w.interval_sim / self.opts.speedup if self.opts.speedup > 0 else 0.0
+        next_t = time.perf_counter()
+        try:
+            while not self._stop.is_set():
+                with self.cond:
+                    if w.done:
+                        if w.episode.status == "timeout" and not self.opts.stay:
+                            self.log(f"zenstage serve: quit_time {w.quit_time:g} s reached")
+                            break
+                        self.cond.wait(WAIT_SLICE)  # until a reset starts a new episode
+                        continue
+                    if self.opts.sync:
+                        if self._all_ready():
+                            self._advance()
+                        else:
+                            self.cond.wait(WAIT_SLICE)
+                        continue
+                    self._advance()
+                if period > 0:
+                    next_t += period
+                    delay = next_t - time.perf_counter()
+                    if delay > 0:
+                        self._stop.wait(delay)
+                    else:
+                        next_t = time.perf_counter()
+            else:
+                return 0
+            time.sleep(LINGER_S)
+        finally:
+            self.close()
+        return 0
+
+    def close(self) -> None:
+        with contextlib.suppress(Exception):
+            self.token.undeclare()
+        with contextlib.suppress(Exception):
+            self.session.close()
