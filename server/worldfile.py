@@ -34,6 +34,9 @@ STAGE_MODEL_TYPES = (
 )
 STAGE_ENTITY_TYPES = (*STAGE_MODEL_TYPES, "block", "sensor", "window")
 
+#: Deepest nesting of entities accepted (keeps malformed files from exhausting the stack).
+MAX_NESTING = 100
+
 UNIT_LENGTH_M = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 UNIT_ANGLE_RAD = {"degrees": math.pi / 180.0, "radians": 1.0}
 
@@ -166,7 +169,9 @@ class Entity:
         if v is None:
             return default
         if v.is_number:
-            raise WorldFileError(v.loc, f"expected a \"quoted string\" for '{name}'")
+            raise WorldFileError(
+                v.loc, f"expected a \"quoted string\" for '{name}', got {v.value:g}"
+            )
         return str(v.value)
 
     def read_tuple(self, name: str, fmt: str, default: tuple) -> tuple:
@@ -185,7 +190,9 @@ class Entity:
             k = fmt[i]
             if k == "s":
                 if v.is_number:
-                    raise WorldFileError(v.loc, f"expected a \"quoted string\" in '{name}'")
+                    raise WorldFileError(
+                        v.loc, f"expected a \"quoted string\" in '{name}', got {v.value:g}"
+                    )
                 out[i] = str(v.value)
                 continue
             x = self._number(v, name)
@@ -202,7 +209,9 @@ class Entity:
             return []
         for v in p.values:
             if v.is_number:
-                raise WorldFileError(v.loc, f"expected \"quoted strings\" in '{name}'")
+                raise WorldFileError(
+                    v.loc, f"expected \"quoted strings\" in '{name}', got {v.value:g}"
+                )
         return [str(v.value) for v in p.values]
 
     def read_numbers(self, name: str) -> list[float]:
@@ -309,6 +318,7 @@ class _Macro:
 class _Parser:
     def __init__(self, wf: WorldFile) -> None:
         self.wf = wf
+        self.depth = 0
 
     def parse_file(self, path: str, stack: tuple[str, ...], top: _RawEntity) -> None:
         real = os.path.realpath(path)
@@ -398,9 +408,10 @@ class _Parser:
                 u = toks[j]
                 if u.kind == "]":
                     return vals, True, j + 1
-                if u.kind == "eof":
+                if u.kind in ("eof", ")"):
                     raise WorldFileError(
-                        u.loc, f"expected ']' to close tuple '{name.text}' opened at {t.loc}"
+                        u.loc,
+                        self._expected(f"']' to close tuple '{name.text}' opened at {t.loc}", u),
                     )
                 if u.kind == "number":
                     vals.append(Value(float(u.text), u.loc))
@@ -423,10 +434,17 @@ class _Parser:
         if nxt.kind == "(":
             if name.text in ("include", "define"):
                 raise WorldFileError(name.loc, f"'{name.text}' is only allowed at the top level")
+            if self.depth >= MAX_NESTING:
+                raise WorldFileError(name.loc, f"models nested more than {MAX_NESTING} deep")
             child = _RawEntity(name.text, name.loc, [], [])
+            self.depth += 1
             j = self._body(toks, i + 2, child)
+            self.depth -= 1
             into.children.append(child)
             return j
+        known = name.text in STAGE_ENTITY_TYPES or name.text in self.wf.macros
+        if known and nxt.kind not in ("number", "string", "["):
+            raise WorldFileError(nxt.loc, self._expected(f"'(' after '{name.text}'", nxt))
         vals, is_tuple, j = self._value(toks, i + 1, name)
         into.props.append(Property(name.text, vals, name.loc, is_tuple))
         return j
@@ -514,8 +532,17 @@ class WorldFile:
             t = m.parent
         return out
 
-    def _instantiate(self, raw: _RawEntity, parent: Entity) -> Entity:
+    def _instantiate(
+        self, raw: _RawEntity, parent: Entity, outer: tuple[str, ...] = (), depth: int = 0
+    ) -> Entity:
+        """Expand ``raw``; ``outer`` names the defines whose bodies ``raw`` comes from."""
         macros = self._chain(raw.type_name)
+        for m in macros:
+            if m.name in outer:
+                via = f" (through '{raw.type_name}')" if raw.type_name != m.name else ""
+                raise WorldFileError(raw.loc, f"define {m.name} contains itself{via}")
+        if depth >= MAX_NESTING:
+            raise WorldFileError(raw.loc, f"models nested more than {MAX_NESTING} deep")
         base = macros[-1].parent if macros else raw.type_name
         chain = (raw.type_name, *(m.parent for m in macros))
         kind = base
@@ -529,9 +556,9 @@ class WorldFile:
         self._apply_props(e, raw.props)
         for m in reversed(macros):
             for rc in m.body.children:
-                e.children.append(self._instantiate(rc, e))
+                e.children.append(self._instantiate(rc, e, (*outer, m.name), depth + 1))
         for rc in raw.children:
-            e.children.append(self._instantiate(rc, e))
+            e.children.append(self._instantiate(rc, e, outer, depth + 1))
         return e
 
 

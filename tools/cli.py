@@ -207,7 +207,7 @@ def build_parser() -> argparse.ArgumentParser:
     u.set_defaults(func=cmd_run)
 
     b = sub.add_parser("bench", help="benchmarks (print figures and ratios)")
-    b.add_argument("what", choices=["step", "sensors"])
+    b.add_argument("what", choices=["step", "sensors", "loop"])
     b.add_argument("--json", action="store_true", help="print one JSON object")
     b.add_argument("--steps", type=int, default=0, help="steps per case (0: automatic)")
     b.set_defaults(func=cmd_bench)

@@ -21,6 +21,8 @@ from .model import Model
 DEFAULT_IMAGE = (80, 60)
 DEFAULT_RANGE = 12.0
 DEFAULT_FOV = math.pi / 3.0
+#: Largest image side accepted (pixels); beyond it a world file is a typo.
+MAX_IMAGE_SIDE = 4096
 
 
 @dataclass
@@ -48,8 +50,11 @@ def load_blobfinder(e: Entity, m: BlobfinderModel) -> None:
         m.channels.append(c)
         m.channel_names.append(n)
     w, h = e.read_tuple("image", "ff", DEFAULT_IMAGE)
-    if w < 1 or h < 1 or w != int(w) or h != int(h):
-        raise WorldFileError(e.where("image"), "image must be [width height] in whole pixels >= 1")
+    if not (1 <= w <= MAX_IMAGE_SIDE and 1 <= h <= MAX_IMAGE_SIDE) or w != int(w) or h != int(h):
+        raise WorldFileError(
+            e.where("image"),
+            f"image must be [width height] in whole pixels from 1 to {MAX_IMAGE_SIDE}",
+        )
     m.width, m.height = int(w), int(h)
     m.range = e.read_length("range", DEFAULT_RANGE)
     if m.range <= 0:

@@ -21,6 +21,8 @@ from .model import Model
 DEFAULT_RESOLUTION = (32, 32)
 DEFAULT_FOV = (math.radians(70.0), math.radians(40.0))
 DEFAULT_RANGE = (0.2, 8.0)
+#: Largest image side accepted (pixels); beyond it a world file is a typo.
+MAX_IMAGE_SIDE = 4096
 #: Chosen background colours: a light grey floor and a pale sky, as Stage's GL view shows.
 DEFAULT_FLOOR = "gray80"
 DEFAULT_SKY = "white"
@@ -50,8 +52,11 @@ def _named_color(e: Entity, key: str, default: str) -> colors.RGBA:
 
 def load_camera(e: Entity, m: CameraModel) -> None:
     w, h = e.read_tuple("resolution", "ff", DEFAULT_RESOLUTION)
-    if w < 1 or h < 1 or w != int(w) or h != int(h):
-        raise WorldFileError(e.where("resolution"), "resolution must be [width height] >= 1 pixel")
+    if not (1 <= w <= MAX_IMAGE_SIDE and 1 <= h <= MAX_IMAGE_SIDE) or w != int(w) or h != int(h):
+        raise WorldFileError(
+            e.where("resolution"),
+            f"resolution must be [width height] in whole pixels from 1 to {MAX_IMAGE_SIDE}",
+        )
     m.width, m.height = int(w), int(h)
     m.hfov, m.vfov = e.read_tuple("fov", "aa", DEFAULT_FOV)
     if not (0 < m.hfov < math.pi and 0 < m.vfov < math.pi):

@@ -28,6 +28,8 @@ SENSOR_DEFAULT_RANGE = (0.0, 5.0)
 SENSOR_DEFAULT_FOV = 0.1
 SENSOR_DEFAULT_COLOR = (0.0, 0.0, 1.0, 0.15)
 REDUCTIONS = ("nearest", "mean", "first")
+#: More rays per sensor than any real device has; beyond this a world file is a typo.
+MAX_SAMPLES = 100_000
 
 
 @dataclass
@@ -58,6 +60,10 @@ def load_sensor(e: Entity) -> Sensor:
     samples = e.read_int("samples", 1)
     if samples < 1:
         raise WorldFileError(e.where("samples"), f"samples must be at least 1, got {samples}")
+    if samples > MAX_SAMPLES:
+        raise WorldFileError(
+            e.where("samples"), f"samples must be at most {MAX_SAMPLES}, got {samples}"
+        )
     noise = e.read_tuple("noise", "lff", (0.0, 0.0, 0.0))
     color = e.read_tuple("color_rgba", "ffff", SENSOR_DEFAULT_COLOR)
     e.touch("color")
