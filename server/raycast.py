@@ -92,7 +92,10 @@ class Rays:
     length: np.ndarray
     z: np.ndarray
     slot: np.ndarray  # the robot carrying the sensor (-1 static): its own body is invisible
-    kind: int
+    kind: int | np.ndarray  # one kind for all rays, or one per ray (static_mask only)
+
+    def kind_array(self) -> np.ndarray:
+        return np.broadcast_to(np.asarray(self.kind, dtype=np.int64), self.ox.shape)
 
 
 @dataclass
@@ -257,6 +260,38 @@ class RayCaster:
                 yield ("matrix", *self._brute_matrix(rays, ns, ns + ne))
             else:
                 yield ("pairs", *self._pair_distances(rays, *self._robot_pairs(rays)))
+
+    def static_mask(self, rays: Rays) -> np.ndarray:
+        """Which segments each ray may hit, for a fixed set of rays: kind, height, owner.
+
+        With it, :meth:`first_hits_masked` casts rays of several kinds in one matrix.
+        """
+        seg = self.current if len(self.current.edges) else self.static
+        vis = seg.visible[rays.kind_array()]  # (R, S)
+        own = (seg.slot[None, :] >= 0) & (seg.slot[None, :] == rays.slot[:, None])
+        z = rays.z[:, None]
+        cam = (rays.kind_array() == CAMERA)[:, None]
+        zok = cam | ((seg.zmin[None, :] <= z) & (seg.zmax[None, :] >= z))
+        return vis & ~own & zok
+
+    def first_hits_masked(self, ox, oy, ang, length, mask: np.ndarray) -> Hits:
+        """Nearest hit of each ray among the segments ``mask`` (R, S) allows (brute force)."""
+        e = self.current.edges
+        x0, y0 = e[:, 0], e[:, 1]
+        ex, ey = e[:, 2] - x0, e[:, 3] - y0
+        c, s = np.cos(ang), np.sin(ang)
+        den = np.column_stack([c, s]) @ np.vstack([ey, -ex])
+        tn = np.column_stack([np.ones_like(c), ox, oy]) @ np.vstack([x0 * ey - y0 * ex, -ey, ex])
+        un = np.column_stack([s, c, ox * s - oy * c]) @ np.vstack([x0, -y0, -np.ones_like(x0)])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = tn / den
+            u = un / den
+        ok = mask & (t >= 0.0) & (t <= length[:, None]) & (u >= 0.0) & (u <= 1.0)
+        t = np.where(ok, t, np.inf)
+        j = np.argmin(t, axis=1)
+        d = t[np.arange(len(j)), j]
+        hit = np.isfinite(d)
+        return Hits(np.where(hit, d, length), np.where(hit, j, -1))
 
     def first_hits(self, rays: Rays) -> Hits:
         """The nearest hit of every ray."""

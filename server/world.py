@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import geometry, placement, worldfile
+from . import geometry, placement, raycast, worldfile
 from .models.blobfinder import Blob, BlobfinderArray, BlobfinderModel, load_blobfinder
 from .models.camera import CameraArray, CameraModel, load_camera
 from .models.model import Model, default_name, load_model
@@ -275,14 +275,59 @@ class World:
             self.blobfinders, [self.mount(m) for m in self.blobfinders]
         )
         self.camera_array = CameraArray(self.cameras, [self.mount(m) for m in self.cameras])
+        self._build_fused()
+
+    def _build_fused(self) -> None:
+        """For small worlds: rangers' and blobfinders' rays in one precomputed-mask matrix."""
+        self._fused = None
+        ra, ba = self.ranger_array, self.blob_array
+        n = len(ra.local) + len(ba.local)
+        if n == 0:
+            return
+        self.caster.update(np.array([m.pose2d for m in self.positions]).reshape(-1, 3))
+        if n * len(self.caster.current.edges) > raycast.BRUTE_FORCE_MAX_PAIRS:
+            return
+        kind = np.concatenate(
+            [np.full(len(ra.local), raycast.RANGER), np.full(len(ba.local), raycast.BLOB)]
+        )
+        rays = raycast.Rays(
+            np.zeros(n),
+            np.zeros(n),
+            np.zeros(n),
+            np.concatenate([ra.length, ba.length]),
+            np.concatenate([ra.z, ba.z]),
+            np.concatenate([ra.slot, ba.slot]),
+            kind,
+        )
+        self._fused = (
+            np.vstack([ra.local, ba.local]),
+            rays.slot,
+            rays.length,
+            self.caster.static_mask(rays),
+            len(ra.local),
+        )
 
     def sense(self) -> None:
         """Compute every sensor's data for the current poses (done after each step)."""
         self.caster.update(self.poses)
-        if self.rangers:
-            self.ranger_array.update(self.caster, self.poses, self.noise_rng)
-        if self.blobfinders:
-            self.blob_array.update(self.caster, self.poses)
+        if self._fused is not None:
+            local, slot, length, mask, nr = self._fused
+            ox, oy, ang = raycast.place_rays(local, slot, self.poses)
+            ang[:nr] = self.ranger_array.perturb(ang[:nr], self.noise_rng)
+            h = self.caster.first_hits_masked(ox, oy, ang, length, mask)
+            if nr:
+                part = raycast.Hits(h.dist[:nr], h.seg[:nr])
+                self.ranger_array.finish(
+                    ox[:nr], oy[:nr], ang[:nr], part, self.caster, self.noise_rng
+                )
+            if len(local) > nr:
+                part = raycast.Hits(h.dist[nr:], h.seg[nr:])
+                self.blob_array.finish(ox[nr:], oy[nr:], ang[nr:], part, self.caster)
+        else:
+            if self.rangers:
+                self.ranger_array.update(self.caster, self.poses, self.noise_rng)
+            if self.blobfinders:
+                self.blob_array.update(self.caster, self.poses)
         if self.cameras:
             self.camera_array.update(self.caster, self.poses)
 

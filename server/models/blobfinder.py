@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import colors
-from ..raycast import BLOB, RayCaster, Rays, place_rays, ray_fan
+from ..raycast import BLOB, Hits, RayCaster, Rays, place_rays, ray_fan
 from ..worldfile import Entity, WorldFileError
 from .model import Model
 
@@ -116,6 +116,10 @@ class BlobfinderArray:
             return
         ox, oy, ang = place_rays(self.local, self.slot, poses)
         hits = caster.first_hits(Rays(ox, oy, ang, self.length, self.z, self.slot, BLOB))
+        self.finish(ox, oy, ang, hits, caster)
+
+    def finish(self, ox, oy, ang, hits: Hits, caster: RayCaster) -> None:
+        """Hits of this array's rays -> each blobfinder's blobs."""
         self.last_rays = (ox, oy, ang, hits.dist)  # kept for drawing
         col = caster.current.color[np.maximum(hits.seg, 0), :3]
         self.blobs = [

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import geometry
-from ..raycast import RANGER, RayCaster, Rays, place_rays, ray_fan
+from ..raycast import RANGER, Hits, RayCaster, Rays, place_rays, ray_fan
 from ..worldfile import Entity, WorldFileError
 from .model import Model
 
@@ -188,9 +188,18 @@ class RangerArray:
         if len(self.local) == 0:
             return
         ox, oy, ang = place_rays(self.local, self.slot, poses)
-        if self.angle_noisy:
-            ang = ang + self.fan_step * self.angular * rng.uniform(-1.0, 1.0, len(ang)) * 0.5
+        ang = self.perturb(ang, rng)
         hits = caster.first_hits(Rays(ox, oy, ang, self.length, self.z, self.slot, RANGER))
+        self.finish(ox, oy, ang, hits, caster, rng)
+
+    def perturb(self, ang: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """Stage's angular noise on the ray headings (before casting)."""
+        if self.angle_noisy:
+            return ang + self.fan_step * self.angular * rng.uniform(-1.0, 1.0, len(ang)) * 0.5
+        return ang
+
+    def finish(self, ox, oy, ang, hits: Hits, caster: RayCaster, rng: np.random.Generator) -> None:
+        """Hits of this array's rays -> noisy ranges or raw values, reduced per sensor."""
         self.last_rays = (ox, oy, ang, hits.dist)  # kept for drawing
         d = hits.dist
         hit = hits.seg >= 0
