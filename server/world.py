@@ -413,6 +413,8 @@ class World:
             m = self.models[idx]
             polys, pts = [], [np.zeros((1, 2))]
             for part in [m, *m.descendants()]:
+                if part.goal or not part.obstacle_return:
+                    continue  # a goal zone or a see-through child does not block the robot
                 rel = self._relative_pose(part, m)
                 for b in part.blocks:
                     polys.append(geometry.transform_points(b.points, rel))

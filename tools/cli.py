@@ -146,6 +146,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     return int(rc or 0)
 
 
+def cmd_demo(args: argparse.Namespace) -> int:
+    from . import demo
+
+    return demo.main(args)
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     from . import bench
 
@@ -205,6 +211,13 @@ def build_parser() -> argparse.ArgumentParser:
     u.add_argument("--steps", type=int, default=0, help="stop after this many steps (0: episode)")
     u.add_argument("--seed", type=int, default=0, help="seed for the controller's own choices")
     u.set_defaults(func=cmd_run)
+
+    d = sub.add_parser("demo", help="server + controller over Zenoh on a bundled world")
+    d.add_argument("--world", help="world file (default: worlds/s1.world)")
+    d.add_argument("--steps", type=int, default=3000, help="at most this many steps")
+    d.add_argument("--seed", type=int, default=1)
+    d.add_argument("-o", "--output", default="demo-trail.png")
+    d.set_defaults(func=cmd_demo)
 
     b = sub.add_parser("bench", help="benchmarks (print figures and ratios)")
     b.add_argument("what", choices=["step", "sensors", "loop"])

@@ -1,6 +1,6 @@
 """A wandering robot: cruise, turn away from the nearer side when the front is blocked, and
 now and then pick a new random turn (the spirit of Stage's ``examples/ctrl/wander.cc``, on a
-sonar or IR ``RangerProxy``). Random choices come from ``--seed``.
+sonar ``RangerProxy``). Random choices come from ``--seed``.
 
 Run: ``zenstage run client/examples/wander.py --robot r0 --seed 3``.
 """
@@ -17,26 +17,38 @@ AVOID_DISTANCE = 0.6  # m
 NEW_TURN_EVERY = 20  # steps
 
 
+class Wander:
+    """The policy alone: ranges in, (speed, turn rate) out."""
+
+    def __init__(self, seed: int = 0) -> None:
+        self.rng = np.random.default_rng(seed)
+        self.turn = 0.0
+        self.steps = 0
+
+    def __call__(self, ranges: np.ndarray) -> tuple[float, float]:
+        n = len(ranges)
+        front = ranges[: n // 2] if n >= 8 else ranges
+        self.steps += 1
+        if len(front) and front.min() < AVOID_DISTANCE:
+            half = len(front) // 2
+            left = front[:half].min(initial=np.inf)
+            right = front[half:].min(initial=np.inf)
+            return 0.05, (-AVOID_TURN if left < right else AVOID_TURN)
+        if self.steps % NEW_TURN_EVERY == 1:
+            self.turn = float(self.rng.uniform(-0.3, 0.3))
+        return CRUISE_SPEED, self.turn
+
+
 def main(client: PlayerClient, args) -> int:
-    rng = np.random.default_rng(args.seed)
     pp = Position2dProxy(client, 0)
     sp = RangerProxy(client, 0)
-    n = sp.GetElementCount() or 1
-    turn, steps = 0.0, 0
+    policy = Wander(args.seed)
+    steps = 0
     while True:
         client.Read()
         if client.done or (args.steps and steps >= args.steps):
             break
-        r = sp.GetRanges()
-        front = r[: n // 2] if n >= 8 else r
-        if len(front) and front.min() < AVOID_DISTANCE:
-            half = len(front) // 2
-            left, right = front[:half].min(initial=np.inf), front[half:].min(initial=np.inf)
-            pp.SetSpeed(0.05, -AVOID_TURN if left < right else AVOID_TURN)
-        else:
-            if steps % NEW_TURN_EVERY == 0:
-                turn = float(rng.uniform(-0.3, 0.3))
-            pp.SetSpeed(CRUISE_SPEED, turn)
+        pp.SetSpeed(*policy(sp.GetRanges()))
         steps += 1
     ep = client.episode
     print(

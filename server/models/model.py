@@ -200,10 +200,10 @@ def _load_body(m: Model, e: Entity) -> None:
         if bb is not None:
             seg_px = geometry.trace_mask_edges(mask)
             m.bitmap_mask = mask
-    e.touch("noblocks")
+    noblocks = e.read_bool("noblocks", False)
 
     if not raw and not seg_px.size:
-        if m.kind in BODYLESS_KINDS or e.has("noblocks") or bitmap:
+        if m.kind in BODYLESS_KINDS or noblocks or bitmap:
             _add_boundary(m)
             return
         raw.append((geometry.rect(0.5, 0.5, 1.0, 1.0), 0.0, 1.0, None))  # Stage's default body
