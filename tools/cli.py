@@ -114,6 +114,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     from ..proxies import PlayerClient, PlayerError
 
     path = args.controller
+    if path == "stl":  # the paper's controller: zenstage run stl --genome FILE ...
+        from ..client.stl.run import main as stl_main
+
+        return stl_main(args)
     spec = importlib.util.spec_from_file_location("zenstage_controller", path)
     if spec is None or not path.endswith(".py"):
         print(
@@ -203,7 +207,7 @@ def build_parser() -> argparse.ArgumentParser:
     v.set_defaults(func=cmd_serve)
 
     u = sub.add_parser("run", help="run a controller file defining main(client, args)")
-    u.add_argument("controller", help="PATH.py")
+    u.add_argument("controller", help="PATH.py, or stl for the paper's immune-network controller")
     u.add_argument("--robot", help="robot name (default: the only robot)")
     u.add_argument("--connect", help="server endpoint (default tcp/127.0.0.1:7447)")
     u.add_argument("--name", help="server name (key prefix) if several share the endpoint")
