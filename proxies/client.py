@@ -23,6 +23,8 @@ from . import wire
 CONNECT_TIMEOUT = 2.0
 REQUEST_TIMEOUT = 5.0
 READ_TIMEOUT = 30.0
+#: Chosen: a Read that has waited this long (s) asks for the current data directly.
+RESYNC_AFTER = 1.0
 
 
 class PlayerError(Exception):
@@ -239,9 +241,19 @@ class PlayerClient:
             self._pending.clear()
             if self.sync:
                 self.transport.ready(self._clock["tick"], cmds)
-        deadline = time.monotonic() + self._read_timeout
+        start = time.monotonic()
+        deadline = start + self._read_timeout
+        resync = start + RESYNC_AFTER
         with self._cond:
             while not self._ready_for(target):
+                if time.monotonic() > resync:  # a lost sample must not stall the loop
+                    resync = time.monotonic() + RESYNC_AFTER
+                    self._cond.release()
+                    try:
+                        self._resync()
+                    finally:
+                        self._cond.acquire()
+                    continue
                 if ended and self._clock_in is not None and self._clock_in.get("done"):
                     break
                 if not self.transport.server_alive():
@@ -258,6 +270,20 @@ class PlayerClient:
                 self._cond.wait(min(left, 0.1))
             self._adopt()
         self._first_read = False
+
+    def _resync(self) -> None:
+        """Fetch the server's current data directly (when a published sample went missing)."""
+        try:
+            snap = wire.unpack(
+                self._raw_request(
+                    wire.sim_request_key(self.prefix, wire.SIM_SNAPSHOT),
+                    {"robot": self.robot, "client": self.client_id, "sync": self.sync},
+                )
+            )
+        except (PlayerError, wire.WireError):
+            return
+        for key, payload in snap.get("messages", []):
+            self._deliver(key, payload)
 
     def _adopt(self) -> None:
         if self._clock_in is not None:

@@ -27,6 +27,8 @@ from ..proxies import wire
 from .devices import DeviceServer
 from .world import World
 
+#: Lockstep must not lose a step's data: publishers block rather than drop when queues fill.
+BLOCK = zenoh.CongestionControl.BLOCK
 #: Chosen: how long a lockstep wait sleeps between checks for stop requests (s).
 WAIT_SLICE = 0.05
 #: Chosen: after ``quit_time`` the server lingers this long so clients read the final state.
@@ -103,8 +105,10 @@ class Service:
         for devs in self.dev.by_robot.values():
             for d in devs:
                 k = self.dev.key(d)
-                self.publishers[k] = s.declare_publisher(k)
-        self.clock_pub = s.declare_publisher(wire.clock_key(self.prefix))
+                self.publishers[k] = s.declare_publisher(k, express=True, congestion_control=BLOCK)
+        self.clock_pub = s.declare_publisher(
+            wire.clock_key(self.prefix), express=True, congestion_control=BLOCK
+        )
         p = self.prefix
         self._subs = [
             s.declare_subscriber(
@@ -168,7 +172,7 @@ class Service:
                         self._drop(f"{item[0]} ({client})", str(e))
                 self.ready[client] = max(tick, self.ready.get(client, -1))
                 self.sync_clients.add(client)
-                self.cond.notify_all()
+                self._step_if_ready()
         except wire.WireError as e:
             self._drop(source, str(e))
         except Exception as e:
@@ -191,7 +195,7 @@ class Service:
                 self.ready.pop(client, None)
             else:
                 self.sync_clients.add(client)
-            self.cond.notify_all()
+            self._step_if_ready()
 
     def _reply(self, query: zenoh.Query, fn) -> None:
         key = str(query.key_expr)
@@ -219,7 +223,13 @@ class Service:
                 if msg.get("sync") and isinstance(client, str):
                     self.sync_clients.add(client)  # registered before it sees this step
             if req == "stats":
-                return wire.pack({"dropped": dict(self.dropped), "tick": self.dev.tick})
+                return wire.pack(
+                    {
+                        "dropped": dict(self.dropped),
+                        "tick": self.dev.tick,
+                        "sync_clients": {c: self.ready.get(c, -1) for c in self.sync_clients},
+                    }
+                )
             out = self.dev.sim_request(req, payload)
             if req == wire.SIM_RESET:
                 self._publish()
@@ -240,6 +250,16 @@ class Service:
         self._stop.set()
         with self.cond:
             self.cond.notify_all()
+
+    def _step_if_ready(self) -> None:
+        """Lockstep: step as soon as the last client is ready, in the thread that saw it.
+
+        Stepping here rather than waking the main loop saves a thread hand-off per step.
+        The caller holds the lock.
+        """
+        if self.opts.sync and not self._stop.is_set() and not self.world.done and self._all_ready():
+            self._advance()
+        self.cond.notify_all()
 
     def _all_ready(self) -> bool:
         t = self.dev.tick
@@ -268,11 +288,8 @@ class Service:
                             break
                         self.cond.wait(WAIT_SLICE)  # until a reset starts a new episode
                         continue
-                    if self.opts.sync:
-                        if self._all_ready():
-                            self._advance()
-                        else:
-                            self.cond.wait(WAIT_SLICE)
+                    if self.opts.sync:  # steps happen in _step_if_ready
+                        self.cond.wait(WAIT_SLICE)
                         continue
                     self._advance()
                 if period > 0:

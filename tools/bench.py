@@ -234,6 +234,14 @@ def bench_sensors(steps: int = 0) -> dict:
 def main(args: argparse.Namespace) -> int:
     if args.what == "step":
         res = bench_step(args.steps)
+    elif args.what == "loop":
+        from .loopbench import bench_loop
+
+        res = bench_loop(args.steps)
+        if not args.json:
+            for k, v in res.items():
+                print(f"{k}: {v}")
+            return 0
     elif args.what == "sensors":
         res = bench_sensors(args.steps)
         if args.json:

@@ -1,0 +1,201 @@
+"""``zenstage bench loop``: the lockstep loop over Zenoh against raw Zenoh round trips.
+
+Every figure comes from real processes on loopback: a ``zenstage serve`` subprocess and
+clients in this process (one) or in subprocesses (ten). The baseline is a zenoh-python
+publish/subscribe round trip to an echo subprocess, measured in the same run.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import tempfile
+import textwrap
+import time
+from pathlib import Path
+
+from ..client.examples.wander import Wander
+from ..proxies import PlayerClient, Position2dProxy, RangerProxy
+from ..server import world as world_mod
+from . import procs
+from .bench import arena_world_text
+
+WORLDS = Path(__file__).resolve().parents[1] / "worlds"
+
+ECHO = textwrap.dedent(
+    """
+    import json, sys, time, zenoh
+    c = zenoh.Config()
+    c.insert_json5("mode", '"router"')
+    c.insert_json5("listen/endpoints", json.dumps([sys.argv[1]]))
+    c.insert_json5("scouting/multicast/enabled", "false")
+    s = zenoh.open(c)
+    pub = s.declare_publisher("bench/pong")
+    sub = s.declare_subscriber("bench/ping", lambda x: pub.put(x.payload.to_bytes()))
+    print("ready", flush=True)
+    sys.stdin.read()
+    """
+)
+
+CLIENT = textwrap.dedent(
+    """
+    import sys
+    from zenstage.proxies import PlayerClient, Position2dProxy
+    c = PlayerClient(connect=sys.argv[1], robot=sys.argv[2], timeout=10)
+    p = Position2dProxy(c)
+    for i in range(int(sys.argv[3])):
+        c.Read()
+        p.SetSpeed(0.2, 0.3)
+    c.close()
+    """
+)
+
+
+def raw_round_trip(n: int = 3000) -> float:
+    """Mean seconds for one 64-byte ping to an echo process and its pong back."""
+    import threading
+
+    import zenoh
+
+    ep = f"tcp/127.0.0.1:{procs.free_port()}"
+    echo = subprocess.Popen(
+        [sys.executable, "-c", ECHO, ep], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
+    )
+    try:
+        echo.stdout.readline()
+        cfg = zenoh.Config()
+        cfg.insert_json5("mode", '"client"')
+        cfg.insert_json5("connect/endpoints", f'["{ep}"]')
+        cfg.insert_json5("scouting/multicast/enabled", "false")
+        s = zenoh.open(cfg)
+        cond = threading.Condition()
+        got = [0]
+
+        def on_pong(_sample) -> None:
+            with cond:
+                got[0] += 1
+                cond.notify()
+
+        sub = s.declare_subscriber("bench/pong", on_pong)
+        pub = s.declare_publisher("bench/ping")
+        time.sleep(0.3)
+        payload = b"x" * 64
+        for warm in (True, False):
+            k = 200 if warm else n
+            t0 = time.perf_counter()
+            for _ in range(k):
+                with cond:
+                    want = got[0] + 1
+                    pub.put(payload)
+                    while got[0] < want:
+                        cond.wait(1.0)
+            rtt = (time.perf_counter() - t0) / k
+        sub.undeclare()
+        s.close()
+        return rtt
+    finally:
+        echo.kill()
+        echo.wait(5)
+
+
+def _rss_mb(pid: int) -> float:
+    with open(f"/proc/{pid}/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024.0
+    return float("nan")
+
+
+def one_client(path: str, steps: int) -> dict:
+    """Lockstep steps per second for one position-only client, and the world's own step."""
+    w = world_mod.load(path)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        w.step()
+    sim_step = (time.perf_counter() - t0) / steps
+    with procs.server(path) as (ep, _p):
+        c = PlayerClient(connect=ep, robot="r0", timeout=10)
+        p = Position2dProxy(c)
+        c.Read()
+        for _ in range(100):
+            c.Read()
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            c.Read()
+            p.SetSpeed(0.2, 0.3)
+        step = (time.perf_counter() - t0) / steps
+        c.close()
+    return {"step_s": step, "sim_step_s": sim_step}
+
+
+def many_clients(path: str, n: int, steps: int) -> dict:
+    """``n`` client processes on ``n`` robots; server RSS at the start and the end."""
+    with procs.server(path) as (ep, proc):
+        kids = [
+            subprocess.Popen([sys.executable, "-c", CLIENT, ep, f"r{i}", str(steps)])
+            for i in range(n)
+        ]
+        time.sleep(1.0)
+        rss0 = _rss_mb(proc.pid)
+        t0 = time.perf_counter()
+        for k in kids:
+            k.wait(timeout=600)
+        wall = time.perf_counter() - t0
+        rss1 = _rss_mb(proc.pid)
+    return {
+        "clients": n,
+        "steps": steps,
+        "steps_per_s": steps / wall,
+        "rss_start_mb": rss0,
+        "rss_end_mb": rss1,
+    }
+
+
+def s1_episode(limit_steps: int = 9000) -> dict:
+    """One 900 s S1 episode (or until the goal) with the Pioneer's sonar and blobfinder."""
+    with procs.server(str(WORLDS / "s1.world")) as (ep, _p):
+        c = PlayerClient(connect=ep, robot="r0", timeout=10)
+        pp, sp = Position2dProxy(c), RangerProxy(c)
+        policy = Wander(1)
+        t0 = time.perf_counter()
+        n = 0
+        while n < limit_steps:
+            c.Read()
+            if c.done:
+                break
+            pp.SetSpeed(*policy(sp.GetRanges()))
+            n += 1
+        wall = time.perf_counter() - t0
+        sim_time = c.time
+        c.close()
+    return {"steps": n, "sim_time_s": sim_time, "wall_s": wall}
+
+
+def bench_loop(steps: int = 0) -> dict:
+    steps = steps or 3000
+    with tempfile.TemporaryDirectory() as d:
+        one = os.path.join(d, "one.world")
+        Path(one).write_text(arena_world_text(1, seed=1, size=20.0))
+        ten = os.path.join(d, "ten.world")
+        Path(ten).write_text(arena_world_text(10, seed=10, size=20.0))
+        rtt = raw_round_trip()
+        single = one_client(one, steps)
+        multi = many_clients(ten, 10, 10_000)
+    episode = s1_episode()
+    overhead = single["step_s"] - single["sim_step_s"]
+    return {
+        "benchmark": "loop",
+        "raw_zenoh_round_trip_us": round(rtt * 1e6, 1),
+        "one_client_steps_per_s": round(1.0 / single["step_s"], 1),
+        "one_client_step_us": round(single["step_s"] * 1e6, 1),
+        "sim_step_us": round(single["sim_step_s"] * 1e6, 1),
+        "per_step_overhead_us": round(overhead * 1e6, 1),
+        "overhead_vs_round_trip": round(overhead / rtt, 2),
+        "ten_clients": {k: round(v, 1) if isinstance(v, float) else v for k, v in multi.items()},
+        "s1_episode": {k: round(v, 2) if isinstance(v, float) else v for k, v in episode.items()},
+        "targets": {
+            "overhead_vs_round_trip_max": 1.5,
+            "s1_900s_episode_wall_s_max": 5.0,
+        },
+    }
