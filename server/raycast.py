@@ -430,9 +430,21 @@ class RayCaster:
             self._static_grid[cell] = (origin, width, key[srt], parent[obj[srt]])
         origin, width, okey, oseg = self._static_grid[cell]
         sample = cell / 2.0
-        nsamp = np.maximum(1, np.ceil(rays.length / sample).astype(np.int64)) + 1
+        # beyond the farthest corner of the static geometry a ray meets nothing static
+        e = self.static.edges
+        lo, hi = e.reshape(-1, 2).min(axis=0), e.reshape(-1, 2).max(axis=0)
+        far = np.max(
+            [
+                np.hypot(cx - rays.ox, cy - rays.oy)
+                for cx in (lo[0], hi[0])
+                for cy in (lo[1], hi[1])
+            ],
+            axis=0,
+        )
+        length = np.minimum(rays.length, far)
+        nsamp = np.maximum(1, np.ceil(length / sample).astype(np.int64)) + 1
         ray_of = np.repeat(np.arange(len(rays.ox)), nsamp)
-        tt = np.minimum(_ranges(nsamp) * sample, rays.length[ray_of])
+        tt = np.minimum(_ranges(nsamp) * sample, length[ray_of])
         ci = np.floor(
             (rays.ox[ray_of] + np.cos(rays.angle[ray_of]) * tt - origin[0]) / cell
         ).astype(np.int64)

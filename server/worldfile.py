@@ -37,6 +37,9 @@ STAGE_ENTITY_TYPES = (*STAGE_MODEL_TYPES, "block", "sensor", "window")
 #: Deepest nesting of entities accepted (keeps malformed files from exhausting the stack).
 MAX_NESTING = 100
 
+#: Chosen: no world is wider than 10 km; larger lengths are typos (and would make the
+#: ray-casting grid and the physics' distance grid meaningless).
+MAX_LENGTH_M = 1e4
 UNIT_LENGTH_M = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 UNIT_ANGLE_RAD = {"degrees": math.pi / 180.0, "radians": 1.0}
 
@@ -159,7 +162,16 @@ class Entity:
         return self.read_float(name, 1.0 if default else 0.0) != 0.0
 
     def read_length(self, name: str, default: float) -> float:
-        return self.read_float(name, default / self.wf.unit_length) * self.wf.unit_length
+        x = self.read_float(name, default / self.wf.unit_length) * self.wf.unit_length
+        return self._length_ok(x, name, self.where(name))
+
+    @staticmethod
+    def _length_ok(x: float, name: str, loc: Loc) -> float:
+        if abs(x) > MAX_LENGTH_M:
+            raise WorldFileError(
+                loc, f"length {x:g} m in '{name}' is out of range (at most {MAX_LENGTH_M:g} m)"
+            )
+        return x
 
     def read_angle(self, name: str, default: float) -> float:
         return self.read_float(name, default / self.wf.unit_angle) * self.wf.unit_angle
@@ -197,7 +209,7 @@ class Entity:
                 continue
             x = self._number(v, name)
             if k == "l":
-                x *= self.wf.unit_length
+                x = self._length_ok(x * self.wf.unit_length, name, v.loc)
             elif k == "a":
                 x *= self.wf.unit_angle
             out[i] = x
