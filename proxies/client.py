@@ -164,6 +164,9 @@ class PlayerClient:
                 self._cond.notify_all()
             return
         parts = key.split("/")
+        if key.endswith("/bundle"):
+            self._deliver_bundle(msg)
+            return
         with self._cond:
             if key.endswith("/sim/clock"):
                 if self._clock_in is None or msg.get("tick", -1) >= self._clock_in.get("tick", -1):
@@ -172,6 +175,23 @@ class PlayerClient:
                 self._incoming[(parts[2], int(parts[3]))] = msg
             else:
                 return
+            self._cond.notify_all()
+
+    def _deliver_bundle(self, msg: dict) -> None:
+        """A robot's whole step in one message: every device's data and the clock."""
+        try:
+            decoded = [
+                ((str(i), int(n)), wire.unpack(p, "bundle entry"))
+                for i, n, p in msg.get("devices", [])
+            ]
+            clock = dict(msg["clock"], v=wire.SCHEMA_VERSION)
+        except (wire.WireError, KeyError, TypeError, ValueError):
+            return
+        with self._cond:
+            for dev, m in decoded:
+                self._incoming[dev] = m
+            if self._clock_in is None or clock.get("tick", -1) >= self._clock_in.get("tick", -1):
+                self._clock_in = clock
             self._cond.notify_all()
 
     def _raw_request(self, key: str, msg: dict) -> bytes:

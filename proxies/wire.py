@@ -8,6 +8,7 @@ Keys (``<p>`` is the server's name, by default the world file's stem)::
     <p>/<robot>/<interface>/<index>/data     server -> clients, one sample per step
     <p>/<robot>/<interface>/<index>/cmd      clients -> server (applied at the next step)
     <p>/<robot>/<interface>/<index>/req/<r>  queryable: geometry, configuration, odometry...
+    <p>/<robot>/bundle                       server -> clients: that robot's data + clock, per step
     <p>/sim/clock                            step, sim time, episode state
     <p>/sim/ready                            lockstep: "done with step k" (+ that step's commands)
     <p>/sim/req/<r>                          simulation: devices, poses, reset(seed), episode
@@ -65,6 +66,12 @@ def device_key(prefix: str, robot: str, interface: str, index: int, leaf: str) -
 
 def request_key(prefix: str, robot: str, interface: str, index: int, req: str) -> str:
     return f"{prefix}/{robot}/{interface}/{index}/req/{req}"
+
+
+def bundle_key(prefix: str, robot: str) -> str:
+    """One message per robot and step with all its devices' data and the clock (what
+    PlayerClient subscribes to: one delivery per step instead of one per device)."""
+    return f"{prefix}/{robot}/bundle"
 
 
 def clock_key(prefix: str) -> str:

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import json
 import threading
 import time
+import weakref
 
 import zenoh
 
@@ -25,6 +27,21 @@ def _config(endpoint: str, file: str | None) -> zenoh.Config:
     cfg.insert_json5("mode", '"client"')
     cfg.insert_json5("connect/endpoints", json.dumps([endpoint]))
     return cfg
+
+
+#: Transports with an open session. zenoh-python serves callbacks from non-daemon threads that
+#: end only when their session closes, so an unclosed client would hang the interpreter's exit
+#: (eclipse-zenoh/zenoh-python#434); these are closed before Python joins its threads.
+_OPEN: weakref.WeakSet[ZenohTransport] = weakref.WeakSet()
+
+
+def _close_all() -> None:
+    for t in list(_OPEN):
+        t.close()
+
+
+# threading's pre-join exit hook (what concurrent.futures uses); atexit runs too late.
+getattr(threading, "_register_atexit", atexit.register)(_close_all)
 
 
 class ZenohTransport:
@@ -58,6 +75,7 @@ class ZenohTransport:
         while True:
             try:
                 self.session = zenoh.open(cfg)
+                _OPEN.add(self)
                 break
             except Exception:
                 if time.monotonic() >= deadline:
@@ -106,9 +124,10 @@ class ZenohTransport:
         def on_sample(sample: zenoh.Sample) -> None:
             self.deliver(str(sample.key_expr), sample.payload.to_bytes())
 
-        self._entities.append(s.declare_subscriber(f"{p}/{robot}/*/*/data", on_sample))
-        self._entities.append(s.declare_subscriber(wire.clock_key(p), on_sample))
-        self._ready_pub = s.declare_publisher(wire.ready_key(p))
+        self._entities.append(s.declare_subscriber(wire.bundle_key(p, robot), on_sample))
+        self._ready_pub = s.declare_publisher(
+            wire.ready_key(p), congestion_control=zenoh.CongestionControl.BLOCK
+        )
         self._token = s.liveliness().declare_token(wire.client_token(p, self.client_id, sync))
 
     def request(self, key: str, payload: bytes, timeout: float) -> bytes:
@@ -127,7 +146,7 @@ class ZenohTransport:
         raise PlayerError("PlayerClient", f"no answer to {key} within {timeout:g} s")
 
     def command(self, key: str, payload: bytes) -> None:
-        self.session.put(key, payload)
+        self.session.put(key, payload, congestion_control=zenoh.CongestionControl.BLOCK)
 
     def ready(self, tick: int, cmds: list[tuple[str, bytes]]) -> None:
         self._ready_pub.put(
@@ -147,3 +166,4 @@ class ZenohTransport:
             self.session.close()
         self.session = None
         self._alive.clear()
+        _OPEN.discard(self)

@@ -12,11 +12,13 @@ then ``ranger:0, ranger:1 ...``, ``blobfinder:i``, ``camera:i`` in model-tree or
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..proxies import wire
+from . import geometry
 from .models.blobfinder import BlobfinderModel
 from .models.camera import CameraModel
 from .models.model import Model
@@ -42,6 +44,9 @@ class Device:
 @dataclass
 class RobotState:
     motors_enabled: bool = True
+    #: Stage's ``est_origin`` of a gps-localised robot once SetOdometry has moved it: the world
+    #: pose of the odometry frame's origin (None: odometry is the world frame).
+    odom_origin: tuple[float, float, float] | None = None
 
 
 @dataclass
@@ -80,16 +85,7 @@ class DeviceServer:
         return wire.device_key(self.prefix, d.robot, d.interface, d.index, leaf)
 
     def clock(self) -> bytes:
-        w = self.world
-        return wire.pack(
-            {
-                "tick": self.tick,
-                "step": w.step_count,
-                "time": w.time,
-                "done": w.done,
-                "episode": episode_dict(w),
-            }
-        )
+        return wire.pack(self.clock_dict())
 
     def data(self, d: Device) -> bytes:
         """The current data message of one device."""
@@ -98,10 +94,14 @@ class DeviceServer:
         m = d.model
         if d.interface == "position2d":
             i = m.slot
+            pos = w.drive.est[i].tolist()
+            origin = self.state[d.robot].odom_origin
+            if origin is not None:
+                pos = list(_in_frame(origin, pos))
             return wire.pack(
                 {
                     **head,
-                    "pos": w.drive.est[i].tolist(),
+                    "pos": pos,
                     "vel": w.drive.vel[i].tolist(),
                     "stall": bool(w.drive.stall[i]),
                 }
@@ -143,6 +143,26 @@ class DeviceServer:
             )
         raise AssertionError(d.interface)
 
+    def clock_dict(self) -> dict:
+        w = self.world
+        return {
+            "tick": self.tick,
+            "step": w.step_count,
+            "time": w.time,
+            "done": w.done,
+            "episode": episode_dict(w),
+        }
+
+    def robot_data(self, robot: str) -> tuple[list[tuple[str, bytes]], bytes]:
+        """A robot's per-device (key, payload) messages and the bundle of them with the clock."""
+        msgs, entries = [], []
+        for d in self.by_robot[robot]:
+            payload = self.data(d)
+            msgs.append((self.key(d), payload))
+            entries.append([d.interface, d.index, payload])
+        bundle = wire.pack({"tick": self.tick, "clock": self.clock_dict(), "devices": entries})
+        return msgs, bundle
+
     def all_data(self, robot: str | None = None) -> list[tuple[str, bytes]]:
         """(key, payload) of every device (of one robot if given), then the clock."""
         out = []
@@ -179,6 +199,9 @@ class DeviceServer:
                     w.drive.set_speed(slot, vx, vy, va)
             elif "pos" in msg:
                 x, y, a = wire.numbers(msg, "pos", 3, f"command on {key}")
+                origin = self.state[d.robot].odom_origin
+                if origin is not None:  # the goal is in odometry coordinates, as in Stage
+                    x, y, a = geometry.compose(origin, (x, y, a))
                 if enabled:
                     w.drive.goto(slot, x, y, a)
             else:
@@ -243,7 +266,10 @@ class DeviceServer:
             raise wire.WireError(f"{what}: not supported (Stage's ranger ignores it too)")
         if d.interface == "position2d" and k.req == wire.REQ_SET_ODOM:
             x, y, a = wire.numbers(msg, "pose", 3, what)
-            w.drive.set_odometry(m.slot, x, y, a)
+            if w.drive.odom[m.slot]:
+                w.drive.set_odometry(m.slot, x, y, a)
+            else:  # gps: the estimate follows the true pose, in a moved frame (Stage's SetOdom)
+                self.state[d.robot].odom_origin = _odom_origin(tuple(w.poses[m.slot]), (x, y, a))
             return wire.pack({"ok": True})
         if d.interface == "position2d" and k.req == wire.REQ_MOTOR_POWER:
             on = msg.get("enable")
@@ -309,8 +335,8 @@ class DeviceServer:
             if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
                 raise wire.WireError(f"{what}: 'seed' must be a non-negative integer")
             w.reset(seed)
-            for s in self.state.values():
-                s.motors_enabled = True
+            for r in self.state:
+                self.state[r] = RobotState()
             self.tick += 1
             return self.clock()
         if req == wire.SIM_EPISODE:
@@ -321,6 +347,20 @@ class DeviceServer:
                 raise wire.WireError(f"{what}: unknown robot {robot!r}")
             return wire.pack({"messages": self.all_data(robot)})
         raise wire.WireError(f"{what}: unknown request")
+
+
+def _odom_origin(true: tuple, odom: tuple) -> tuple[float, float, float]:
+    """The world pose of the odometry origin that makes ``true`` read as ``odom``."""
+    da = true[2] - odom[2]
+    c, s = math.cos(da), math.sin(da)
+    return (true[0] - (odom[0] * c - odom[1] * s), true[1] - (odom[1] * c + odom[0] * s), da)
+
+
+def _in_frame(origin: tuple, pose: tuple) -> tuple[float, float, float]:
+    """A world pose in the frame whose origin lies at world pose ``origin``."""
+    dx, dy = pose[0] - origin[0], pose[1] - origin[1]
+    c, s = math.cos(origin[2]), math.sin(origin[2])
+    return (dx * c + dy * s, dy * c - dx * s, math.remainder(pose[2] - origin[2], math.tau))
 
 
 def _name(msg: dict, what: str) -> str:

@@ -62,8 +62,8 @@ class InProcessTransport:
 
     def _publish(self) -> None:
         if self._deliver is not None and self._robot is not None:
-            for key, payload in self.dev.all_data(self._robot):
-                self._deliver(key, payload)
+            _msgs, bundle = self.dev.robot_data(self._robot)
+            self._deliver(wire.bundle_key(self.prefix, self._robot), bundle)
 
     def server_alive(self) -> bool:
         return self._open

@@ -102,13 +102,19 @@ class Service:
             raise ServiceError(f"cannot listen on {opts.listen}: {msg}") from None
         s = self.session
         self.publishers = {}
-        for devs in self.dev.by_robot.values():
-            for d in devs:
-                k = self.dev.key(d)
-                self.publishers[k] = s.declare_publisher(k, express=True, congestion_control=BLOCK)
-        self.clock_pub = s.declare_publisher(
-            wire.clock_key(self.prefix), express=True, congestion_control=BLOCK
-        )
+        #: key -> is anyone subscribed? Kept by Zenoh matching listeners, so that a step costs
+        #: no put for keys nobody listens to (most clients take only their robot's bundle).
+        self.matching: dict[str, bool] = {}
+        self._listeners = []
+        keys = [wire.clock_key(self.prefix)]
+        for robot, devs in self.dev.by_robot.items():
+            keys += [self.dev.key(d) for d in devs] + [wire.bundle_key(self.prefix, robot)]
+        for k in keys:
+            pub = s.declare_publisher(k, congestion_control=BLOCK)
+            self.publishers[k] = pub
+            self.matching[k] = pub.matching_status.matching
+            self._listeners.append(pub.declare_matching_listener(self._matcher(k)))
+        self.clock_pub = self.publishers[wire.clock_key(self.prefix)]
         p = self.prefix
         self._subs = [
             s.declare_subscriber(
@@ -125,6 +131,12 @@ class Service:
             s.declare_queryable(f"{p}/sim/req/*", self._on_sim_request),
         ]
         self.token = s.liveliness().declare_token(wire.server_token(p))
+
+    def _matcher(self, key: str):
+        def on_status(status: zenoh.MatchingStatus) -> None:
+            self.matching[key] = status.matching
+
+        return on_status
 
     # -- input handlers (Zenoh threads) ---------------------------------------------------
     def _drop(self, source: str, reason: str) -> None:
@@ -241,10 +253,20 @@ class Service:
     # -- the loop ---------------------------------------------------------------------------
     def _publish(self) -> None:
         """Publish every device's data and the clock (caller holds the lock)."""
-        for key, payload in self.dev.all_data():
-            if key in self.publishers:
-                self.publishers[key].put(payload)
-        self.clock_pub.put(self.dev.clock())
+        listening = self.matching
+        for robot, devs in self.dev.by_robot.items():
+            bkey = wire.bundle_key(self.prefix, robot)
+            if not (listening[bkey] or any(listening[self.dev.key(d)] for d in devs)):
+                continue
+            msgs, bundle = self.dev.robot_data(robot)
+            for key, payload in msgs:
+                if listening[key]:
+                    self.publishers[key].put(payload)
+            if listening[bkey]:
+                self.publishers[bkey].put(bundle)
+        ckey = wire.clock_key(self.prefix)
+        if listening[ckey]:
+            self.clock_pub.put(self.dev.clock())
 
     def stop(self) -> None:
         self._stop.set()
