@@ -42,6 +42,14 @@ class Segments:
     zmin: np.ndarray
     zmax: np.ndarray
 
+    @property
+    def rgb(self) -> np.ndarray:
+        """Colours packed as 0x00RRGGBB ints (what blobs are matched on), computed once."""
+        if getattr(self, "_rgb", None) is None or len(self._rgb) != len(self.color):
+            c8 = np.round(self.color[:, :3] * 255).astype(np.int64)
+            self._rgb = (c8[:, 0] << 16) | (c8[:, 1] << 8) | c8[:, 2]
+        return self._rgb
+
     @staticmethod
     def empty() -> Segments:
         return Segments(
@@ -274,15 +282,41 @@ class RayCaster:
         zok = cam | ((seg.zmin[None, :] <= z) & (seg.zmax[None, :] >= z))
         return vis & ~own & zok
 
-    def first_hits_masked(self, ox, oy, ang, length, mask: np.ndarray) -> Hits:
-        """Nearest hit of each ray among the segments ``mask`` (R, S) allows (brute force)."""
-        e = self.current.edges
+    def fused_plan(self, mask: np.ndarray) -> tuple:
+        """Precompute what a fixed ray set needs: the columns its mask ever allows and, when
+        those are all static, the segment side of the intersection products."""
+        cols = np.nonzero(mask.any(axis=0))[0]
+        static = bool(np.all(cols < len(self.static.edges)))
+        terms = self._segment_terms(self.current.edges[cols]) if static else None
+        return cols, mask[:, cols], terms
+
+    @staticmethod
+    def _segment_terms(e: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The segment side of the line intersection, for three small matrix products:
+        den = c*ey - s*ex, tn = (x0*ey - y0*ex) - ox*ey + oy*ex, un = s*x0 - c*y0 - b
+        (b = ox*s - oy*c); then t = tn/den and u = un/den. One BLAS call each beats
+        broadcasting at these shapes (measured)."""
         x0, y0 = e[:, 0], e[:, 1]
         ex, ey = e[:, 2] - x0, e[:, 3] - y0
+        return (
+            np.vstack([ey, -ex]),
+            np.vstack([x0 * ey - y0 * ex, -ey, ex]),
+            np.vstack([x0, -y0, -np.ones_like(x0)]),
+        )
+
+    def first_hits_masked(self, ox, oy, ang, length, plan: tuple) -> Hits:
+        """Nearest hit of each ray among the segments its mask allows (brute force, one
+        matrix for rays of every kind)."""
+        cols, mask, terms = plan
+        if len(cols) == 0:
+            return Hits(length.copy(), np.full(len(ox), -1, dtype=np.int64))
+        d_t, n_t, u_t = (
+            terms if terms is not None else self._segment_terms(self.current.edges[cols])
+        )
         c, s = np.cos(ang), np.sin(ang)
-        den = np.column_stack([c, s]) @ np.vstack([ey, -ex])
-        tn = np.column_stack([np.ones_like(c), ox, oy]) @ np.vstack([x0 * ey - y0 * ex, -ey, ex])
-        un = np.column_stack([s, c, ox * s - oy * c]) @ np.vstack([x0, -y0, -np.ones_like(x0)])
+        den = np.column_stack([c, s]) @ d_t
+        tn = np.column_stack([np.ones_like(c), ox, oy]) @ n_t
+        un = np.column_stack([s, c, ox * s - oy * c]) @ u_t
         with np.errstate(divide="ignore", invalid="ignore"):
             t = tn / den
             u = un / den
@@ -290,8 +324,8 @@ class RayCaster:
         t = np.where(ok, t, np.inf)
         j = np.argmin(t, axis=1)
         d = t[np.arange(len(j)), j]
-        hit = np.isfinite(d)
-        return Hits(np.where(hit, d, length), np.where(hit, j, -1))
+        hit = d < np.inf
+        return Hits(np.where(hit, d, length), np.where(hit, cols[j], -1))
 
     def first_hits(self, rays: Rays) -> Hits:
         """The nearest hit of every ray."""
@@ -498,6 +532,11 @@ def place_rays(
 
     Rows with ``slot`` -1 belong to sensors on static models and are already in world frame.
     """
+    if len(slot) and slot[0] >= 0 and slot[0] == slot[-1] and np.all(slot == slot[0]):
+        px, py, pa = poses[slot[0]].tolist()  # one robot: scalar pose, four array operations
+        c, s = math.cos(pa), math.sin(pa)
+        lx, ly = local[:, 0], local[:, 1]
+        return px + lx * c - ly * s, py + lx * s + ly * c, local[:, 2] + pa
     x, y, a = local[:, 0].copy(), local[:, 1].copy(), local[:, 2].copy()
     on = slot >= 0
     if np.any(on):

@@ -303,18 +303,19 @@ class World:
             np.vstack([ra.local, ba.local]),
             rays.slot,
             rays.length,
-            self.caster.static_mask(rays),
+            self.caster.fused_plan(self.caster.static_mask(rays)),
             len(ra.local),
         )
 
     def sense(self) -> None:
         """Compute every sensor's data for the current poses (done after each step)."""
-        self.caster.update(self.poses)
+        if self._fused is None or self._fused[3][2] is None or self.cameras:
+            self.caster.update(self.poses)  # robot bodies are seen by someone: move them
         if self._fused is not None:
-            local, slot, length, mask, nr = self._fused
+            local, slot, length, plan, nr = self._fused
             ox, oy, ang = raycast.place_rays(local, slot, self.poses)
             ang[:nr] = self.ranger_array.perturb(ang[:nr], self.noise_rng)
-            h = self.caster.first_hits_masked(ox, oy, ang, length, mask)
+            h = self.caster.first_hits_masked(ox, oy, ang, length, plan)
             if nr:
                 part = raycast.Hits(h.dist[:nr], h.seg[:nr])
                 self.ranger_array.finish(

@@ -121,24 +121,20 @@ class BlobfinderArray:
     def finish(self, ox, oy, ang, hits: Hits, caster: RayCaster) -> None:
         """Hits of this array's rays -> each blobfinder's blobs."""
         self.last_rays = (ox, oy, ang, hits.dist)  # kept for drawing
-        col = caster.current.color[np.maximum(hits.seg, 0), :3]
+        key = np.where(hits.seg >= 0, caster.current.rgb[np.maximum(hits.seg, 0)], -1)
         self.blobs = [
-            self._blobs(m, hits.seg[a : a + n], col[a : a + n], hits.dist[a : a + n])
+            self._blobs(m, key[a : a + n], hits.dist[a : a + n])
             for m, (a, n) in zip(self.models, self.rows, strict=True)
         ]
 
     @staticmethod
-    def _blobs(
-        m: BlobfinderModel, seg: np.ndarray, col: np.ndarray, dist: np.ndarray
-    ) -> list[Blob]:
+    def _blobs(m: BlobfinderModel, key: np.ndarray, dist: np.ndarray) -> list[Blob]:
         """Stage's scan: runs of consecutive samples hitting one colour become blobs.
 
         Colours are compared as packed 8-bit RGB (Stage compares floats within 1e-5; world
         colours are 8-bit X11 names, so the two agree).
         """
         w, h = m.width, m.height
-        rgb8 = np.round(col * 255).astype(np.int64)
-        key = np.where(seg >= 0, (rgb8[:, 0] << 16) | (rgb8[:, 1] << 8) | rgb8[:, 2], -1)
         cut = np.flatnonzero(key[1:] != key[:-1]) + 1
         starts = np.concatenate([[0], cut])
         ends = np.concatenate([cut, [w]]) - 1
