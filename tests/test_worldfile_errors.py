@@ -47,6 +47,10 @@ GOLDEN = [
     ("malformed_number.world", "{path}:2:14: malformed number '1m'"),
     ("number_out_of_range.world", "{path}:2:14: number 1e400 is out of range"),
     (
+        "length_out_of_range.world",
+        "{path}:2:14: length 20000 m in 'pose' is out of range (at most 10000 m)",
+    ),
+    (
         "unclosed_tuple.world",
         "{path}:3:1: expected ']' to close tuple 'pose' opened at {path}:2:13, got end of file",
     ),
