@@ -140,6 +140,10 @@ class PositionArray:
         self.encoders = np.zeros((n, 2))  # wheel positions (steps), diffwheels models only
         self.wheel_cmd = np.zeros((n, 2))  # commanded wheel speeds (steps/s)
         self._wheeled = [i for i, m in enumerate(models) if m.wheels is not None]
+        self._car = self.drive == DRIVES.index("car")
+        self._any_car = bool(self._car.any())
+        self._keep = np.ones((n, 3))
+        self._keep[(self.drive == DRIVES.index("diff")) | self._car, 1] = 0.0
 
     def reset(self, poses: np.ndarray, rngs: list[np.random.Generator]) -> None:
         """Initial state: commands from the world file, odometry at the start pose."""
@@ -202,13 +206,11 @@ class PositionArray:
 
     def propose(self, poses: np.ndarray, dt: float) -> np.ndarray:
         """Velocities for this step and the poses (N, 3) they lead to, collisions ignored."""
-        if np.any(self.control == CONTROL_POSITION):
+        if self._position_controlled:
             self._position_control()
-        v = self.cmd.copy()
-        diff = self.drive == DRIVES.index("diff")
-        car = self.drive == DRIVES.index("car")
-        v[diff, 1] = 0.0
-        if np.any(car):
+        v = self.cmd * self._keep  # diff drive: no sideways speed
+        if self._any_car:
+            car = self._car
             speed, steer = self.cmd[car, 0], self.cmd[car, 2]
             v[car, 0] = speed * np.cos(steer)
             v[car, 1] = 0.0
@@ -216,12 +218,18 @@ class PositionArray:
         np.clip(v, self.vmin, self.vmax, out=v)
         self.vel = v
         d = v * dt
-        c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
+        a = poses[:, 2]
+        c, s = np.cos(a), np.sin(a)
         out = np.empty_like(poses)
         out[:, 0] = poses[:, 0] + d[:, 0] * c - d[:, 1] * s
         out[:, 1] = poses[:, 1] + d[:, 0] * s + d[:, 1] * c
-        out[:, 2] = np.arctan2(np.sin(poses[:, 2] + d[:, 2]), np.cos(poses[:, 2] + d[:, 2]))
+        na = a + d[:, 2]
+        out[:, 2] = np.arctan2(np.sin(na), np.cos(na))
         return out
+
+    @property
+    def _position_controlled(self) -> bool:
+        return bool(self.control.any())
 
     def localize(self, poses: np.ndarray, dt: float) -> None:
         """Update the pose estimate after the move (Stage's odometry integration).
