@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..client.examples.wander import Wander
-from ..proxies import PlayerClient, Position2dProxy, RangerProxy, SimulationProxy
+from ..proxies import PlayerClient, Position2dProxy, RangerProxy
 from ..server import world as world_mod
 from . import procs, render
 
@@ -27,14 +27,13 @@ def run(world: str, steps: int, seed: int, out: str) -> dict:
         client = PlayerClient(connect=endpoint, robot="r0")
         try:
             pp, sp = Position2dProxy(client), RangerProxy(client)
-            sim = SimulationProxy(client)
             policy = Wander(seed)
             trail = []
             t0 = time.perf_counter()
             n = 0
             while True:
                 client.Read()
-                trail.append(sim.GetPose2d("r0") if n == 0 else (pp.GetXPos(), pp.GetYPos(), 0))
+                trail.append((pp.GetXPos(), pp.GetYPos(), pp.GetYaw()))
                 if client.done or n >= steps:
                     break
                 pp.SetSpeed(*policy(sp.GetRanges()))
@@ -45,6 +44,7 @@ def run(world: str, steps: int, seed: int, out: str) -> dict:
         finally:
             client.close()
     w = world_mod.load(world, seed)
+    w.set_pose("r0", *trail[-1])  # draw the robot where it ended
     picture(w, np.array(trail)[:, :2], out, f"wander in {w.name}: {episode['status']}")
     return {
         "world": world,

@@ -10,11 +10,12 @@ if ! "$PY" -c 'import sys; sys.exit(sys.version_info < (3, 11))' 2>/dev/null; th
 fi
 if [ ! -x .venv/bin/python ]; then
   "$PY" -m venv .venv
-  .venv/bin/python -m pip install --quiet --upgrade pip 2>&1 | grep -v "^WARNING: Location" || true
+  .venv/bin/python -m pip install --quiet --upgrade pip > .venv/pip.log 2>&1 || { cat .venv/pip.log; exit 1; }
 fi
 stamp=.venv/.zenstage-installed
 if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ]; then
-  .venv/bin/python -m pip install --quiet -e ".[test]" 2>&1 | grep -v "^WARNING: Location" || true
+  echo "zenstage: installing into .venv (log: .venv/pip.log)"
+  .venv/bin/python -m pip install --quiet -e ".[test]" >> .venv/pip.log 2>&1 || { cat .venv/pip.log; exit 1; }
   .venv/bin/python -c "import zenstage.server.world, zenoh, pymunk, cv2" 
   touch "$stamp"
 fi
