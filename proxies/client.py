@@ -172,7 +172,7 @@ class PlayerClient:
                 if self._clock_in is None or msg.get("tick", -1) >= self._clock_in.get("tick", -1):
                     self._clock_in = msg
             elif len(parts) == 5 and parts[1] == getattr(self, "robot", None):
-                self._incoming[(parts[2], int(parts[3]))] = msg
+                self._store((parts[2], int(parts[3])), msg)
             else:
                 return
             self._cond.notify_all()
@@ -189,10 +189,17 @@ class PlayerClient:
             return
         with self._cond:
             for dev, m in decoded:
-                self._incoming[dev] = m
+                self._store(dev, m)
             if self._clock_in is None or clock.get("tick", -1) >= self._clock_in.get("tick", -1):
                 self._clock_in = clock
             self._cond.notify_all()
+
+    def _store(self, dev: tuple[str, int], msg: dict) -> None:
+        """Keep a device's newest data: a resync answer arriving late must not replace a newer
+        step (the caller holds the lock)."""
+        old = self._incoming.get(dev)
+        if old is None or msg.get("tick", -1) >= old.get("tick", -1):
+            self._incoming[dev] = msg
 
     def _raw_request(self, key: str, msg: dict) -> bytes:
         try:

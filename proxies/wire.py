@@ -139,6 +139,8 @@ def unpack(data: bytes | bytearray | memoryview | None, what: str = "payload") -
     """Bytes -> a schema message; anything else raises WireError naming what was wrong."""
     if data is None:
         return {"v": SCHEMA_VERSION}
+    if not isinstance(data, (bytes, bytearray, memoryview)):
+        raise WireError(f"{what}: expected bytes, got {type(data).__name__}")
     if len(data) > MAX_PAYLOAD:
         raise WireError(f"{what}: {len(data)} bytes is over the {MAX_PAYLOAD} byte limit")
     try:

@@ -154,6 +154,17 @@ class ZenohTransport:
         )
 
     def server_alive(self) -> bool:
+        """False once the server's token is gone or (the server being our router) the link is.
+
+        A server killed outright never deletes its token for us: our only router vanished
+        with it, so the link's loss is what tells.
+        """
+        if (
+            self._alive.is_set()
+            and self.session is not None
+            and not self.session.info.routers_zid()
+        ):
+            self._alive.clear()
         return self._alive.is_set()
 
     def close(self) -> None:

@@ -25,6 +25,7 @@ from .models.model import Model
 from .models.position import PositionModel
 from .models.ranger import RangerModel
 from .world import World
+from .worldfile import MAX_LENGTH_M
 
 _KEY_FORBIDDEN = set("/*$#?")
 
@@ -328,6 +329,10 @@ class DeviceServer:
             if name not in w.robots:
                 known = ", ".join(sorted(w.robots))
                 raise wire.WireError(f"{what}: {name!r} is not a robot (robots: {known})")
+            if max(abs(x), abs(y)) > MAX_LENGTH_M:  # as world files: no world is that wide
+                raise wire.WireError(
+                    f"{what}: ({x:g}, {y:g}) is out of range (at most {MAX_LENGTH_M:g} m)"
+                )
             w.set_pose(name, x, y, a)
             return wire.pack({"ok": True})
         if req == wire.SIM_RESET:

@@ -33,6 +33,20 @@ BLOCK = zenoh.CongestionControl.BLOCK
 WAIT_SLICE = 0.05
 #: Chosen: after ``quit_time`` the server lingers this long so clients read the final state.
 LINGER_S = 0.5
+#: Chosen: how long a client that asked for a lockstep snapshot has to show its liveliness token
+#: (it declares the token first, so it is normally there already) before the clock stops
+#: waiting for it (s).
+JOIN_GRACE = 1.0
+#: Chosen: input sources whose drops are counted (and logged) one by one; beyond this many,
+#: further sources share one counter, so hostile input cannot grow the server's memory.
+MAX_SOURCES = 1000
+OTHER_SOURCES = "(other sources)"
+
+
+def _log_stderr(line: str) -> None:
+    """One write per line: Zenoh threads log concurrently and must not interleave."""
+    sys.stderr.write(line + "\n")
+    sys.stderr.flush()
 
 
 class ServiceError(Exception):
@@ -66,10 +80,16 @@ def zenoh_config(
         cfg.insert_json5("scouting/multicast/enabled", "false")
         cfg.insert_json5("scouting/gossip/enabled", "true")
     cfg.insert_json5("mode", json.dumps(mode))
-    if listen:
-        cfg.insert_json5("listen/endpoints", json.dumps(listen))
-    if connect:
-        cfg.insert_json5("connect/endpoints", json.dumps(connect))
+    for what, endpoints in (("listen", listen), ("connect", connect)):
+        if not endpoints:
+            continue
+        try:
+            cfg.insert_json5(f"{what}/endpoints", json.dumps(endpoints))
+        except Exception:
+            raise ServiceError(
+                f"cannot {what} on {', '.join(endpoints)}: not a Zenoh endpoint "
+                "(expected e.g. tcp/127.0.0.1:7447)"
+            ) from None
     return cfg
 
 
@@ -80,14 +100,17 @@ class Service:
         self.world = world
         self.opts = opts
         self.prefix = opts.name or world.name
-        self.log = log or (lambda s: print(s, file=sys.stderr, flush=True))
+        self.log = log or _log_stderr
         try:
             self.dev = DeviceServer(world, self.prefix)
         except ValueError as e:
             raise ServiceError(str(e)) from None
         self.lock = threading.RLock()
         self.cond = threading.Condition(self.lock)
+        #: The lockstep clients the clock waits for: those whose liveliness token is up, and
+        #: those that asked for a lockstep snapshot and have JOIN_GRACE to show theirs.
         self.sync_clients: set[str] = set()
+        self.joining: dict[str, float] = {}  # client -> deadline (time.monotonic())
         self.ready: dict[str, int] = {}
         self.dropped: Counter[str] = Counter()
         self._logged: set[str] = set()
@@ -141,6 +164,8 @@ class Service:
     # -- input handlers (Zenoh threads) ---------------------------------------------------
     def _drop(self, source: str, reason: str) -> None:
         with self.lock:
+            if source not in self.dropped and len(self.dropped) >= MAX_SOURCES:
+                source = OTHER_SOURCES
             self.dropped[source] += 1
             first = source not in self._logged
             self._logged.add(source)
@@ -175,15 +200,18 @@ class Service:
                 raise wire.WireError("ready: expected client (str), tick (int), cmds (list)")
             source = f"{source} ({client})"
             with self.cond:
+                if client not in self.sync_clients:  # not an impostor's clock, nor its commands
+                    raise wire.WireError(f"ready: {client!r} is not a lockstep client")
                 for item in cmds:
-                    if not (isinstance(item, list) and len(item) == 2 and isinstance(item[0], str)):
-                        raise wire.WireError("ready: each command must be [key, payload]")
                     try:
+                        if not (isinstance(item, list) and len(item) == 2):
+                            raise wire.WireError("ready: each command must be [key, payload]")
                         self.dev.command(item[0], item[1])
-                    except wire.WireError as e:
-                        self._drop(f"{item[0]} ({client})", str(e))
+                    except Exception as e:  # a bad command is dropped, the others still apply
+                        self._drop(
+                            f"{item[0] if isinstance(item, list) else item} ({client})", str(e)
+                        )
                 self.ready[client] = max(tick, self.ready.get(client, -1))
-                self.sync_clients.add(client)
                 self._step_if_ready()
         except wire.WireError as e:
             self._drop(source, str(e))
@@ -202,12 +230,27 @@ class Service:
     def _on_token(self, sample: zenoh.Sample) -> None:
         client = str(sample.key_expr).rsplit("/", 1)[-1]
         with self.cond:
+            self.joining.pop(client, None)
             if sample.kind == zenoh.SampleKind.DELETE:
                 self.sync_clients.discard(client)
                 self.ready.pop(client, None)
             else:
                 self.sync_clients.add(client)
             self._step_if_ready()
+
+    def _expire_joiners(self) -> bool:
+        """Stop waiting for snapshot-registered clients that never showed a token (lock held)."""
+        now = time.monotonic()
+        late = [c for c, deadline in self.joining.items() if deadline < now]
+        for c in late:
+            del self.joining[c]
+            self.sync_clients.discard(c)
+            self.ready.pop(c, None)
+            self._drop(
+                f"{wire.sim_request_key(self.prefix, wire.SIM_SNAPSHOT)} ({c})",
+                f"lockstep client {c!r} never showed its liveliness token",
+            )
+        return bool(late)
 
     def _reply(self, query: zenoh.Query, fn) -> None:
         key = str(query.key_expr)
@@ -230,10 +273,14 @@ class Service:
         def handle(key: str, payload: bytes | None) -> bytes:
             req = key.rsplit("/", 1)[-1]
             if req == wire.SIM_SNAPSHOT:
+                out = self.dev.sim_request(req, payload)  # checks the request first
                 msg = wire.unpack(payload, "snapshot")
                 client = msg.get("client")
-                if msg.get("sync") and isinstance(client, str):
-                    self.sync_clients.add(client)  # registered before it sees this step
+                fresh = isinstance(client, str) and client and client not in self.sync_clients
+                if msg.get("sync") is True and fresh:  # registered before it sees this step
+                    self.joining[client] = time.monotonic() + JOIN_GRACE
+                    self.sync_clients.add(client)
+                return out
             if req == "stats":
                 return wire.pack(
                     {
@@ -311,6 +358,8 @@ class Service:
                         self.cond.wait(WAIT_SLICE)  # until a reset starts a new episode
                         continue
                     if self.opts.sync:  # steps happen in _step_if_ready
+                        if self.joining and self._expire_joiners():
+                            self._step_if_ready()
                         self.cond.wait(WAIT_SLICE)
                         continue
                     self._advance()

@@ -1,0 +1,455 @@
+"""Faults against a real ``zenstage serve``: dead clients, a dead server, no server, bad worlds,
+a busy port, and 10,000 malformed inputs while a lockstep client keeps driving."""
+
+from __future__ import annotations
+
+import json
+import math
+import random
+import threading
+import time
+
+import msgpack
+import pytest
+import zenoh
+from conftest import STAGE_WORLDS, WORLDS, run_cli
+from serverfix import ZENSTAGE, free_port, server_fixture, spawn_fixture  # noqa: F401
+from zenstage.proxies import PlayerClient, PlayerError, Position2dProxy, RangerProxy, wire
+from zenstage.server.service import JOIN_GRACE
+
+S1 = str(WORLDS / "s1.world")
+SIMPLE = str(STAGE_WORLDS / "simple.world")
+CONNECT_S = 10.0
+READ_S = 15.0
+#: The issue's bounds (s): a dead lockstep client dropped within 1 s, a dead server noticed
+#: by a client blocked in Read within 2 s (asserted with 0.5 s of slack for a busy CI box).
+DROP_BOUND = 1.0
+SERVER_DEATH_BOUND = 2.5
+
+
+def connect(endpoint: str, robot: str | None = None, **kw) -> PlayerClient:
+    c = PlayerClient(robot=robot, connect=endpoint, timeout=CONNECT_S, **kw)
+    c.SetReadTimeout(READ_S)
+    return c
+
+
+def stats(c: PlayerClient) -> dict:
+    key = wire.sim_request_key(c.prefix, "stats")
+    return wire.unpack(c.transport.request(key, wire.pack({}), 5.0))
+
+
+def one_line(text: str) -> str:
+    lines = text.strip().splitlines()
+    assert len(lines) == 1, text
+    assert "Traceback" not in text
+    return lines[0]
+
+
+# ---------------------------------------------------------------------------------------------
+# no server, unknown robot, bad world, busy port
+# ---------------------------------------------------------------------------------------------
+def test_no_server():
+    port = free_port()
+    t0 = time.monotonic()
+    with pytest.raises(PlayerError) as e:
+        PlayerClient("127.0.0.1", port, "r0")
+    took = time.monotonic() - t0
+    assert e.value.GetErrorStr() == (
+        f"no zenstage server at tcp/127.0.0.1:{port} after 2.0 s "
+        "(start one with: zenstage serve WORLD)"
+    )
+    assert e.value.GetErrorFun() == "PlayerClient"
+    assert 1.9 < took < 4.0
+    # the same through the CLI: one line, exit 2
+    r = run_cli(
+        "run", "client/examples/wander.py", "--connect", f"tcp/127.0.0.1:{port}", timeout=60
+    )
+    assert r.returncode == 2
+    assert one_line(r.stderr) == (
+        f"zenstage: no zenstage server at tcp/127.0.0.1:{port} after 2.0 s "
+        "(start one with: zenstage serve WORLD)"
+    )
+
+
+def test_bad_world_and_busy_port(server, write_world, tmp_path):
+    r = run_cli(
+        "serve", str(tmp_path / "nowhere.world"), "--listen", f"tcp/127.0.0.1:{free_port()}"
+    )
+    assert r.returncode == 2 and "nowhere.world" in one_line(r.stderr)
+    bad = write_world('define bot position (\n  size [0.4 0.4\n)\nbot( name "r0" )\n')
+    r = run_cli("serve", bad, "--listen", f"tcp/127.0.0.1:{free_port()}")
+    assert r.returncode == 2 and f"{bad}:" in one_line(r.stderr)
+    # a port already in use: by another zenstage server ...
+    srv = server(S1)
+    r = run_cli("serve", S1, "--listen", srv.endpoint, timeout=60)
+    assert r.returncode == 2
+    assert one_line(r.stderr) == (
+        f"zenstage: cannot listen on {srv.endpoint}: {srv.endpoint} is already in use "
+        "(another zenstage serve?)"
+    )
+    assert srv.proc.alive()
+    # ... and a bad endpoint
+    r = run_cli("serve", S1, "--listen", "nonsense", timeout=60)
+    assert r.returncode == 2 and "nonsense" in one_line(r.stderr)
+
+
+def test_unknown_robot(server):
+    endpoint, _ = server(SIMPLE)
+    with pytest.raises(PlayerError) as e:
+        connect(endpoint, "r9")
+    assert e.value.GetErrorStr() == 'unknown robot "r9" (known: r0, r1)'
+    r = run_cli("run", "client/examples/wander.py", "--connect", endpoint, "--robot", "r9")
+    assert r.returncode == 2
+    assert one_line(r.stderr) == 'zenstage: unknown robot "r9" (known: r0, r1)'
+
+
+# ---------------------------------------------------------------------------------------------
+# dead client, dead server
+# ---------------------------------------------------------------------------------------------
+def test_kill9_lockstep_client_is_dropped(server, spawn):
+    endpoint, _ = server(SIMPLE)
+    with connect(endpoint, "r1") as c:
+        Position2dProxy(c).SetSpeed(0.1, 0.0)
+        c.Read()
+        wanderer = spawn(
+            [*ZENSTAGE, "run", "client/examples/wander.py", "--connect", endpoint, "--robot", "r0"]
+        )
+        # both clients in lockstep: wait until the wanderer has joined and drives the clock too
+        deadline = time.monotonic() + 30
+        while len(stats(c)["sync_clients"]) < 2:
+            assert wanderer.alive() and time.monotonic() < deadline, wanderer.output()
+            time.sleep(0.05)
+        k = c.step
+        for _ in range(30):
+            c.Read()
+            assert c.step == k + 1, "a step was skipped with two lockstep clients"
+            k = c.step
+        assert wanderer.alive()
+        wanderer.kill9()
+        t0 = time.monotonic()
+        dropped_after = None
+        while dropped_after is None:
+            c.Read()
+            assert c.step == k + 1
+            k = c.step
+            if len(stats(c)["sync_clients"]) == 1:
+                dropped_after = time.monotonic() - t0
+            assert time.monotonic() - t0 < 10, "the dead client was never dropped"
+        # the survivor keeps getting every step, as fast as before
+        t1 = time.monotonic()
+        for _ in range(50):
+            c.Read()
+            assert c.step == k + 1
+            k = c.step
+        assert time.monotonic() - t1 < 10
+    print(f"dead lockstep client dropped after {dropped_after * 1000:.0f} ms")
+    assert dropped_after < DROP_BOUND
+
+
+def test_kill9_server_during_read(server):
+    srv = server(S1)
+    c = connect(srv.endpoint, read_timeout=30.0)
+    holder = connect(srv.endpoint)  # a lockstep client that never reads: the clock stands
+    try:
+        Position2dProxy(c)
+        c.Read()
+        holder.Read()
+        error: list[PlayerError] = []
+        done = threading.Event()
+
+        def blocked_read() -> None:
+            try:
+                c.Read()
+            except PlayerError as e:
+                error.append(e)
+            done.set()
+
+        t = threading.Thread(target=blocked_read)
+        t.start()
+        time.sleep(0.5)
+        assert not done.is_set(), "Read returned although the clock stands still"
+        srv.proc.kill9()
+        t0 = time.monotonic()
+        assert done.wait(10), "Read did not notice the dead server"
+        took = time.monotonic() - t0
+        t.join(5)
+        assert error, "Read returned without an error"
+        e = error[0]
+        assert e.GetErrorFun() == "PlayerClient::Read()"
+        assert e.GetErrorStr() == f"server s1 at {srv.endpoint} is gone"
+        assert not c.Connected()
+        with pytest.raises(PlayerError, match="is gone"):
+            c.Read()
+    finally:
+        c.close()
+        holder.close()
+    print(f"dead server noticed by a blocked Read after {took * 1000:.0f} ms")
+    assert took < SERVER_DEATH_BOUND
+
+
+# ---------------------------------------------------------------------------------------------
+# fuzz: 10,000 malformed inputs while a lockstep client drives
+# ---------------------------------------------------------------------------------------------
+FUZZ_COUNT = 10_000
+FUZZ_SEED = 20240611
+#: Chosen: a few oversized payloads (each over wire.MAX_PAYLOAD) are enough and cost ~4 MB each.
+OVERSIZED = 3
+
+
+def _bad_values(rng: random.Random) -> list:
+    return [
+        None,
+        True,
+        "abc",
+        "",
+        b"\x00\xff",
+        [],
+        {},
+        [1],
+        [1, 2],
+        [1, 2, 3, 4],
+        ["a", "b", "c"],
+        [True, False, True],
+        [math.nan, 0.0, 0.0],
+        [0.0, math.inf, 0.0],
+        [-math.inf, 0.0, 0.0],
+        [[1], [2], [3]],
+        2**63 - 1,
+        -(2**63),
+        2**64 - 1,
+        1e308,
+        -1e308,
+        math.nan,
+        math.inf,
+        rng.random(),
+        -rng.randint(1, 10**9),
+    ]
+
+
+def fuzz_payload(rng: random.Random, key: str) -> bytes:
+    """One random or malformed payload; never a well-formed request that changes the world."""
+    kind = rng.randrange(8)
+    bad = _bad_values(rng)
+    if kind == 0:  # random bytes
+        return rng.randbytes(rng.randrange(0, 64))
+    if kind == 1:  # valid msgpack, not a map
+        return msgpack.packb(rng.choice([None, 1, -5, "x", [1, 2], 3.5, b"raw", True]))
+    if kind == 2:  # a map without or with a wrong schema version
+        v = rng.choice([None, 0, 2, 99, "1", 1.0001, [1], -1])
+        m = {"vel": [0.1, 0.0, 0.0], "pos": [1.0, 1.0, 0.0], "seed": 1, "name": "r0"}
+        if v is not None:
+            m["v"] = v
+        return msgpack.packb(m)
+    if kind == 3:  # version 1 with wrong types, NaN, infinities, huge numbers
+        field = rng.choice(
+            [
+                "vel",
+                "pos",
+                "wheels",
+                "pose",
+                "enable",
+                "encoders",
+                "seed",
+                "name",
+                "robot",
+                "client",
+            ]
+        )
+        m = {"v": 1, field: rng.choice(bad)}
+        if key.endswith("/reset") and field == "seed":
+            m["seed"] = rng.choice(["a", -1, -(2**63), 1.5, True, None, [1], math.nan])
+        elif key.endswith("/reset"):
+            m["seed"] = "not a seed"
+        return msgpack.packb(m)
+    if kind == 4:  # version 1 with fields missing or unknown
+        m = {"v": 1, rng.choice(["zzz", "Vel", "", "x" * 100]): 1}
+        if key.endswith("/reset"):
+            m["seed"] = -7
+        if key.endswith("/snapshot"):
+            m.update(robot="r9", client="fuzz", sync=True)
+        return msgpack.packb(m)
+    if kind == 5:  # truncated msgpack
+        full = msgpack.packb({"v": 1, "vel": [0.1, 0.2, 0.3], "pad": "p" * 20})
+        return full[: rng.randrange(1, len(full))]
+    if kind == 6:  # a map with non-string keys (msgpack allows them)
+        return msgpack.packb({1: 2, "v": 1, (1, 2): 3}, strict_types=False)
+    return b""  # empty
+
+
+def ready_payload(rng: random.Random) -> bytes:
+    """Malformed or impostor 'done with step k' messages (clients that never registered)."""
+    cases = [
+        {"v": 1},
+        {"v": 1, "client": 5, "tick": 0, "cmds": []},
+        {"v": 1, "client": "fuzz", "tick": "0", "cmds": []},
+        {"v": 1, "client": "fuzz", "tick": 0, "cmds": "x"},
+        {"v": 1, "client": f"fuzz{rng.randrange(100)}", "tick": rng.randrange(10**6), "cmds": []},
+        {"v": 1, "client": "fuzz", "tick": 2**63 - 1, "cmds": [[1, 2]]},
+        {"v": 1, "client": "fuzz", "tick": 3, "cmds": [["s1/r0/position2d/0/cmd", 5]]},
+        {"v": 1, "client": "fuzz", "tick": 3, "cmds": [["s1/r0/position2d/0/cmd", b"\x00"]]},
+        {
+            "v": 1,
+            "client": "fuzz",
+            "tick": 3,
+            "cmds": [["s1/r0/position2d/0/cmd", wire.pack({"vel": [0.5, 0.0, 0.0]})]],
+        },
+        {"v": 1, "client": "fuzz", "tick": -1, "cmds": [["nonsense", b""]] * 50},
+        {"v": 2, "client": "fuzz", "tick": 0, "cmds": []},
+    ]
+    if rng.random() < 0.5:
+        return msgpack.packb(rng.choice(cases))
+    return fuzz_payload(rng, "ready")
+
+
+PUT_KEYS = [
+    "s1/r0/position2d/0/cmd",
+    "s1/r0/diffwheels/0/cmd",  # no such device on a Pioneer
+    "s1/r0/ranger/0/cmd",  # rangers take no commands
+    "s1/r0/blobfinder/0/cmd",
+    "s1/r0/position2d/7/cmd",
+    "s1/r9/position2d/0/cmd",
+    "s1/r0/laser/0/cmd",
+    "s1/r0/position2d/x/cmd",
+    "s1/sim/cmd",
+    "s1/foo",
+    "s1/r0",
+    "s1/r0/position2d/0",
+    "s1/r0/position2d/0/cmd/extra",
+    "s1/r0/bogus/x/data",  # matches a client's data subscription, but no device
+    "s1/alive/sync/fuzz",
+    "s1/sim/req/reset",
+    "s1/" + "k" * 200,
+]
+GET_KEYS = [
+    "s1/r0/position2d/0/req/geom",
+    "s1/r0/position2d/0/req/set_odom",
+    "s1/r0/position2d/0/req/motor_power",
+    "s1/r0/position2d/0/req/bogus",
+    "s1/r0/ranger/0/req/config",
+    "s1/r0/ranger/0/req/set_config",
+    "s1/r0/ranger/0/req/power",
+    "s1/r0/ranger/3/req/geom",
+    "s1/r0/camera/0/req/geom",
+    "s1/r9/position2d/0/req/geom",
+    "s1/r0/warp/0/req/geom",
+    "s1/sim/req/get_pose",
+    "s1/sim/req/set_pose",
+    "s1/sim/req/reset",
+    "s1/sim/req/snapshot",
+    "s1/sim/req/bogus",
+    "s1/sim/req/devices",
+    "s1/sim/req/episode",
+]
+
+
+def test_fuzz_while_driving(server):
+    endpoint, proc = server(S1)
+    rng = random.Random(FUZZ_SEED)
+    cfg = zenoh.Config()
+    cfg.insert_json5("mode", '"client"')
+    cfg.insert_json5("connect/endpoints", json.dumps([endpoint]))
+    cfg.insert_json5("scouting/multicast/enabled", "false")
+    session = zenoh.open(cfg)
+    c = connect(endpoint)
+    errors: list[BaseException] = []
+    seen: list[int] = []
+    stop = threading.Event()
+
+    def drive() -> None:
+        """A well-formed lockstep client: it must see every step, one per Read."""
+        try:
+            pp, sp = Position2dProxy(c), RangerProxy(c)
+            c.Read()
+            seen.append(c.step)
+            while not stop.is_set() or len(seen) < 50:
+                turn = 0.6 if min(sp[3], sp[4]) < 0.8 else 0.0
+                pp.SetSpeed(0.0 if turn else 0.3, turn)
+                c.Read()
+                seen.append(c.step)
+        except BaseException as e:  # reported by the test
+            errors.append(e)
+
+    driver = threading.Thread(target=drive)
+    driver.start()
+    sent = {"put": 0, "ready": 0, "get": 0, "oversized": 0}
+    t0 = time.monotonic()
+    try:
+        for i in range(FUZZ_COUNT):
+            if errors:
+                break
+            r = rng.random()
+            if i < OVERSIZED:
+                key = rng.choice(["s1/r0/position2d/0/cmd", wire.ready_key("s1"), "s1/foo"])
+                session.put(key, b"\x81" + b"\x00" * (wire.MAX_PAYLOAD + 16))
+                sent["oversized"] += 1
+            elif r < 0.55:
+                key = rng.choice(PUT_KEYS)
+                session.put(key, fuzz_payload(rng, key))
+                sent["put"] += 1
+            elif r < 0.8:
+                session.put(wire.ready_key("s1"), ready_payload(rng))
+                sent["ready"] += 1
+            else:
+                key = rng.choice(GET_KEYS)
+                payload = fuzz_payload(rng, key)
+                if key.endswith("/set_pose") and rng.random() < 0.2:  # well-formed but absurd
+                    far = rng.choice([1e308, -1e308, 1e12, 2.0])
+                    payload = wire.pack({"name": "r0", "pose": [far, -far, far]})
+                for reply in session.get(key, payload=payload, timeout=5.0):
+                    assert reply.ok is not None or reply.err is not None
+                sent["get"] += 1
+            if i % 500 == 0:
+                time.sleep(0.002)  # let the driver's Reads through now and then
+        fuzz_s = time.monotonic() - t0
+        stop.set()
+        driver.join(60)
+        assert not driver.is_alive(), "the lockstep client got stuck"
+        assert not errors, f"the lockstep client failed: {errors[0]!r}"
+        assert proc.alive(), proc.output()
+        assert sum(sent.values()) == FUZZ_COUNT
+        # every step, one per Read
+        assert seen == list(range(seen[0], seen[0] + len(seen)))
+        st = stats(c)
+        dropped = st["dropped"]
+        assert sum(dropped.values()) > 0
+        groups = {
+            "commands": [k for k in dropped if "/cmd" in k],
+            "ready": [k for k in dropped if k.startswith(wire.ready_key("s1"))],
+            "requests": [k for k in dropped if "/req/" in k],
+            "unknown keys": [k for k in dropped if k in ("s1/foo", "s1/r0", "s1/sim/cmd")],
+        }
+        for what, keys in groups.items():
+            assert keys and all(dropped[k] > 0 for k in keys), f"no {what} dropped: {dropped}"
+        assert list(st["sync_clients"]) == [c.client_id], "an impostor joined the lockstep"
+        assert any("is not a lockstep client" in k or "(fuzz" in k for k in dropped), dropped
+        # the server still answers, and the client still drives
+        sim_pose = wire.sim_request_key("s1", wire.SIM_SET_POSE)
+        c.transport.request(
+            sim_pose, wire.pack({"name": "r0", "pose": [1.5, 1.0, math.pi / 2]}), 5.0
+        )
+        pp = Position2dProxy(c)
+        pp.SetSpeed(0.2, 0.0)
+        c.Read()
+        k, y = c.step, pp.GetYPos()
+        for _ in range(5):
+            c.Read()
+        assert c.step == k + 5 and pp.GetYPos() == pytest.approx(y + 0.1, abs=1e-6)
+        # an impostor asking for a lockstep snapshot holds the clock for JOIN_GRACE at most
+        snap = wire.pack({"robot": "r0", "client": "ghost", "sync": True})
+        list(session.get(wire.sim_request_key("s1", wire.SIM_SNAPSHOT), payload=snap, timeout=5))
+        assert "ghost" in stats(c)["sync_clients"]
+        t1 = time.monotonic()
+        c.Read()
+        held = time.monotonic() - t1
+        assert c.step == k + 6 and "ghost" not in stats(c)["sync_clients"]
+        assert held < JOIN_GRACE + 1.0
+    finally:
+        stop.set()
+        driver.join(30)
+        c.close()
+        session.close()
+    print(
+        f"fuzz: {FUZZ_COUNT} inputs ({sent}) in {fuzz_s:.1f} s while the client read "
+        f"{len(seen)} steps; {sum(dropped.values())} dropped; a ghost held the clock "
+        f"{held * 1000:.0f} ms"
+    )
