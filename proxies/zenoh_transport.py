@@ -29,6 +29,9 @@ def _config(endpoint: str, file: str | None) -> zenoh.Config:
     return cfg
 
 
+#: The error reply Zenoh itself gives a query nobody answered in time.
+ZENOH_TIMEOUT = "Timeout"
+
 #: Transports with an open session. zenoh-python serves callbacks from non-daemon threads that
 #: end only when their session closes, so an unclosed client would hang the interpreter's exit
 #: (eclipse-zenoh/zenoh-python#434); these are closed before Python joins its threads.
@@ -131,7 +134,7 @@ class ZenohTransport:
         self._token = s.liveliness().declare_token(wire.client_token(p, self.client_id, sync))
 
     def request(self, key: str, payload: bytes, timeout: float) -> bytes:
-        if not self._alive.is_set():
+        if not self.server_alive():
             raise PlayerError("PlayerClient", f"server {self.prefix} at {self.endpoint} is gone")
         replies = list(self.session.get(key, payload=payload, timeout=timeout))
         for r in replies:
@@ -140,8 +143,10 @@ class ZenohTransport:
             err = r.err.payload.to_bytes()
             try:
                 text = wire.unpack(err).get("error", "error")
-            except wire.WireError:
+            except wire.WireError:  # not the server's answer but Zenoh's own error
                 text = err.decode("utf-8", "replace")
+                if text == ZENOH_TIMEOUT:
+                    break
             raise PlayerError("PlayerClient", str(text))
         raise PlayerError("PlayerClient", f"no answer to {key} within {timeout:g} s")
 

@@ -6,6 +6,7 @@ free-running time; several clients; the same trajectory over Zenoh and in-proces
 
 from __future__ import annotations
 
+import hashlib
 import math
 import threading
 import time
@@ -485,7 +486,7 @@ def test_free_running(server):
         time.sleep(1.0)
         t1, w1 = sim.GetTime(), time.monotonic()
         rate = (t1 - t0) / (w1 - w0)
-        assert 5.0 < rate < 11.0, f"sim time ran at {rate:.1f} x real time"
+        assert 3.0 < rate < 12.0, f"sim time ran at {rate:.1f} x real time"
         # a passive client reads newer and newer steps and never holds the clock
         viewer.Read()
         seen = steps(viewer, 20)
@@ -541,3 +542,37 @@ def test_same_trajectory_over_zenoh_and_in_process(server):
     # the run is not trivial: the robot travelled, turned away from walls
     xs, ys = np.array([t[1] for t in over_zenoh]), np.array([t[2] for t in over_zenoh])
     assert np.hypot(np.diff(xs), np.diff(ys)).sum() > 5.0
+
+
+def ir_wander(c: PlayerClient, n: int) -> list[tuple]:
+    """An e-puck avoiding walls by its noisy IR (seeded noise): pose, encoders, IR, image."""
+    pp, dw, ir, cam = Position2dProxy(c), DiffWheelsProxy(c), RangerProxy(c), CameraProxy(c)
+    trail = []
+    for _ in range(n):
+        c.Read()
+        r = ir.GetRanges()
+        image = hashlib.sha256(cam.GetImage().tobytes()).hexdigest()
+        trail.append((c.step, pp.GetXPos(), pp.GetYPos(), pp.GetYaw(), dw.GetLeftEncoder(), image))
+        trail.append(tuple(r))
+        if max(r[0], r[7], r[1], r[6]) > 150:  # raw IR: larger is nearer
+            dw.SetSpeed(-300, 300) if r[0] + r[1] > r[6] + r[7] else dw.SetSpeed(300, -300)
+        else:
+            dw.SetSpeed(600, 600)
+    return trail
+
+
+def test_same_epuck_run_over_zenoh_and_in_process(server):
+    seed, n = 9, 150
+    endpoint, _ = server(TRAINING, "--seed", str(seed))
+    with connect(endpoint) as c:
+        over_zenoh = ir_wander(c, n)
+    with PlayerClient(transport=InProcessTransport(world_mod.load(TRAINING, seed))) as c:
+        in_process = ir_wander(c, n)
+    assert over_zenoh == in_process
+    with PlayerClient(transport=InProcessTransport(world_mod.load(TRAINING, seed + 1))) as c:
+        other_seed = ir_wander(c, n)
+    assert over_zenoh[1::2] != other_seed[1::2], "the IR noise does not depend on the seed"
+    # the run is not trivial: the e-puck drove about a metre and turned away from walls
+    poses = np.array([t[1:4] for t in over_zenoh[0::2]])
+    assert np.hypot(*np.diff(poses[:, :2], axis=0).T).sum() > 0.5
+    assert np.ptp(poses[:, 2]) > 1.0

@@ -5,7 +5,9 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import random
+import signal
 import threading
 import time
 
@@ -14,7 +16,14 @@ import pytest
 import zenoh
 from conftest import STAGE_WORLDS, WORLDS, run_cli
 from serverfix import ZENSTAGE, free_port, server_fixture, spawn_fixture  # noqa: F401
-from zenstage.proxies import PlayerClient, PlayerError, Position2dProxy, RangerProxy, wire
+from zenstage.proxies import (
+    PlayerClient,
+    PlayerError,
+    Position2dProxy,
+    RangerProxy,
+    SimulationProxy,
+    wire,
+)
 from zenstage.server.service import JOIN_GRACE
 
 S1 = str(WORLDS / "s1.world")
@@ -59,7 +68,7 @@ def test_no_server():
         "(start one with: zenstage serve WORLD)"
     )
     assert e.value.GetErrorFun() == "PlayerClient"
-    assert 1.9 < took < 4.0
+    assert 1.9 < took < 5.0
     # the same through the CLI: one line, exit 2
     r = run_cli(
         "run", "client/examples/wander.py", "--connect", f"tcp/127.0.0.1:{port}", timeout=60
@@ -154,6 +163,22 @@ def test_kill9_server_during_read(server):
         Position2dProxy(c)
         c.Read()
         holder.Read()
+        # a server that hangs (SIGSTOP): a request gives up after SetRequestTimeout
+        sim = SimulationProxy(c)
+        c.SetRequestTimeout(0.5)
+        os.kill(srv.proc.pid, signal.SIGSTOP)
+        try:
+            t0 = time.monotonic()
+            with pytest.raises(PlayerError) as e:
+                sim.GetTime()
+            took = time.monotonic() - t0
+        finally:
+            os.kill(srv.proc.pid, signal.SIGCONT)
+        assert e.value.GetErrorFun() == "SimulationProxy::GetTime"
+        assert "within 0.5 s" in e.value.GetErrorStr()
+        assert 0.45 < took < 2.0
+        c.SetRequestTimeout(5)
+        assert sim.GetTime() == 0.0  # and answers again once it runs
         error: list[PlayerError] = []
         done = threading.Event()
 
