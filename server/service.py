@@ -139,14 +139,10 @@ class Service:
             self._listeners.append(pub.declare_matching_listener(self._matcher(k)))
         self.clock_pub = self.publishers[wire.clock_key(self.prefix)]
         p = self.prefix
+        self._ready_key = wire.ready_key(p)
         self._subs = [
-            s.declare_subscriber(
-                f"{p}/*/*/*/cmd", self._on_command, allowed_origin=zenoh.Locality.REMOTE
-            ),
-            s.declare_subscriber(
-                wire.ready_key(p), self._on_ready, allowed_origin=zenoh.Locality.REMOTE
-            ),
-            s.declare_subscriber(f"{p}/**", self._on_any, allowed_origin=zenoh.Locality.REMOTE),
+            # one subscriber for everything clients put: one Python callback per message
+            s.declare_subscriber(f"{p}/**", self._on_put, allowed_origin=zenoh.Locality.REMOTE),
             s.liveliness().declare_subscriber(f"{p}/alive/sync/*", self._on_token, history=True),
         ]
         self._queryables = [
@@ -218,12 +214,16 @@ class Service:
         except Exception as e:
             self._drop(source, f"{type(e).__name__}: {e}")
 
-    def _on_any(self, sample: zenoh.Sample) -> None:
-        """Anything put under the prefix that no other handler owns is an unknown key."""
+    def _on_put(self, sample: zenoh.Sample) -> None:
+        """Dispatch what a client put: a ready mark, a command, or an unknown key (dropped)."""
         key = str(sample.key_expr)
+        if key == self._ready_key:
+            self._on_ready(sample)
+            return
         parts = key.split("/")
-        if key == wire.ready_key(self.prefix) or (len(parts) == 5 and parts[4] == "cmd"):
-            return  # _on_ready / _on_command own these
+        if len(parts) == 5 and parts[4] == "cmd":
+            self._on_command(sample)
+            return
         reason = "clients do not publish data" if parts[-1] in ("data", "clock") else "unknown key"
         self._drop(key, reason)
 
@@ -328,7 +328,8 @@ class Service:
         """
         if self.opts.sync and not self._stop.is_set() and not self.world.done and self._all_ready():
             self._advance()
-        self.cond.notify_all()
+        if self.world.done:
+            self.cond.notify_all()  # the main loop handles the episode's end (quit_time)
 
     def _all_ready(self) -> bool:
         t = self.dev.tick
