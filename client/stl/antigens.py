@@ -1,0 +1,101 @@
+"""Antigens (ais-spec sec. 1): the paper's eight codes and its IR and sonar rules.
+
+File codes 0..7 (the paper's codes 1..8 minus one): 0 target unseen, 1 target seen, 2/3/4
+obstacle right/rear/left, 5/6/7 collision right/rear/left. One antigen per cycle; collision
+beats obstacle beats target (zenstage's choice of priority).
+
+The e-puck reads the index of its largest IR value (higher = closer), the Pioneer the index of
+its smallest sonar range (lower = closer); each platform module calls its rule with its own
+thresholds, and block 6 of the loop combines the result with the camera's answer.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from .sensing import (
+    LEVEL_COLLISION,
+    LEVEL_NONE,
+    LEVEL_OBSTACLE,
+    SIDE_LEFT,
+    SIDE_REAR,
+    SIDE_RIGHT,
+    Proximity,
+)
+
+TARGET_UNSEEN = 0
+TARGET_SEEN = 1
+OBSTACLE_RIGHT, OBSTACLE_REAR, OBSTACLE_LEFT = 2, 3, 4
+COLLISION_RIGHT, COLLISION_REAR, COLLISION_LEFT = 5, 6, 7
+N_ANTIGENS = 8
+
+NAMES = (
+    "target unseen",
+    "target seen",
+    "obstacle right",
+    "obstacle rear",
+    "obstacle left",
+    "collision right",
+    "collision rear",
+    "collision left",
+)
+
+#: The paper's side of each e-puck IR sensor ps0..ps7: 0-2 right, 3-4 rear, 5-7 left.
+EPUCK_IR_SIDES = (
+    SIDE_RIGHT,
+    SIDE_RIGHT,
+    SIDE_RIGHT,
+    SIDE_REAR,
+    SIDE_REAR,
+    SIDE_LEFT,
+    SIDE_LEFT,
+    SIDE_LEFT,
+)
+#: The paper's side of each Pioneer sonar 0..15: 4-9 right, 10-13 rear, 0-3 and 14-15 left.
+PIONEER_SONAR_SIDES = (SIDE_LEFT,) * 4 + (SIDE_RIGHT,) * 6 + (SIDE_REAR,) * 4 + (SIDE_LEFT,) * 2
+
+
+def ir_proximity(
+    values: Sequence[float] | np.ndarray, obstacle: float, collision: float
+) -> Proximity:
+    """The e-puck rule: index of the largest IR reading; obstacle above tau1, collision tau2."""
+    v = np.asarray(values, dtype=float)
+    if v.size != len(EPUCK_IR_SIDES):
+        raise ValueError(f"expected {len(EPUCK_IR_SIDES)} IR values, got {v.size}")
+    i = int(np.argmax(v))
+    top = float(v[i])
+    level = LEVEL_COLLISION if top > collision else LEVEL_OBSTACLE if top > obstacle else LEVEL_NONE
+    return Proximity(EPUCK_IR_SIDES[i], level, top)
+
+
+def sonar_proximity(
+    ranges: Sequence[float] | np.ndarray, obstacle: float, collision: float
+) -> Proximity:
+    """The Pioneer rule: index of the smallest sonar range; obstacle below tau1, collision tau2."""
+    r = np.asarray(ranges, dtype=float)
+    if r.size != len(PIONEER_SONAR_SIDES):
+        raise ValueError(f"expected {len(PIONEER_SONAR_SIDES)} sonar ranges, got {r.size}")
+    i = int(np.argmin(r))
+    low = float(r[i])
+    level = LEVEL_COLLISION if low < collision else LEVEL_OBSTACLE if low < obstacle else LEVEL_NONE
+    return Proximity(PIONEER_SONAR_SIDES[i], level, -low)
+
+
+def antigen(proximity: Proximity, target_seen: bool) -> int:
+    """Block 6: the cycle's antigen (file code) from the nearest obstacle and the camera."""
+    if proximity.level == LEVEL_COLLISION:
+        return COLLISION_RIGHT + proximity.side
+    if proximity.level == LEVEL_OBSTACLE:
+        return OBSTACLE_RIGHT + proximity.side
+    return TARGET_SEEN if target_seen else TARGET_UNSEEN
+
+
+def is_obstacle(code: int) -> bool:
+    """An obstacle or collision antigen (codes 2..7)."""
+    return code >= OBSTACLE_RIGHT
+
+
+def is_collision(code: int) -> bool:
+    return code >= COLLISION_RIGHT

@@ -1,0 +1,185 @@
+"""The STL main loop: the transfer paper's 11 blocks (its sec. 3.5), shared by every robot.
+
+This module imports no platform module. It drives any object with the paper's module methods
+(:class:`Robot`: ``InitializeRobot``, ``ReadSensors``, ``GetBlobInfo``, ``Execute``, plus the
+sensor comparison block 7 needs and the episode's result); ``client/platforms/epuck.py`` and
+``pioneer.py`` are the two there are. ::
+
+    1   Initialize robot                    robot.InitializeRobot()
+    2   Read genetic sequence *             genome.read()
+    3   Build matrices P and I *            Network(...)
+        REPEAT
+    4       Read sensors                    robot.ReadSensors()
+    5       Read camera                     robot.GetBlobInfo()
+    6       Determine antigen code *        antigens.antigen()
+    7       Score previous behaviour        reinforcement.reward() (+ robot.ObstacleChange())
+    8       Update P *                      Network.reinforce()
+    9       Select behaviour *              Network.match() / Network.select_rl()
+    10      Update antibody concentrations *  Network.update_concentrations()
+    11      Execute behaviour               behaviours.wheel_speeds() -> robot.Execute(L, R)
+        UNTIL the episode ends (goal or time out) or max_cycles
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Protocol, TextIO
+
+import numpy as np
+
+from . import antigens, behaviours, reinforcement
+from . import genome as genome_mod
+from .network import IDIOTYPIC, MODES, RL, Network
+from .params import Params
+from .sensing import BlobInfo, Sensors
+
+
+class Robot(Protocol):
+    """What the loop needs of a platform module (the paper's sec. 3.5 methods)."""
+
+    platform: str
+    robot: str
+
+    def InitializeRobot(self) -> None: ...
+    def ReadSensors(self) -> Sensors: ...
+    def GetBlobInfo(self) -> BlobInfo: ...
+    def ObstacleChange(self, prev: Sensors, now: Sensors) -> int: ...
+    def Execute(self, left: float, right: float) -> None: ...
+    def Episode(self) -> dict: ...
+
+
+@dataclass
+class Outcome:
+    """How a run ended, for the command line and the tools."""
+
+    status: str  # "goal", "timeout" (the world's quit_time) or "stopped" (max_cycles)
+    task_time: float  # s of sim time
+    collisions: int
+    cycles: int
+    switches: int  # cycles whose executed antibody differs from the previous cycle's
+    mode: str
+    platform: str
+    robot: str
+    seed: int
+    controller_cpu_s: float = 0.0  # CPU time of the loop itself, the sensor waits excluded
+    antibody_use: list[int] = field(default_factory=list)  # cycles each antibody ran
+
+    def line(self) -> str:
+        """The one line ``zenstage run stl`` prints."""
+        return (
+            f"stl: {self.status} at {self.task_time:.1f} s, {self.collisions} collisions "
+            f"({self.platform} {self.robot}, {self.mode}, seed {self.seed}, {self.cycles} "
+            f"cycles, {self.switches} antibody changes)"
+        )
+
+    def as_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+@dataclass
+class Cycle:
+    """What one cycle leaves for the next one's block 7."""
+
+    sensors: Sensors
+    blob: BlobInfo
+    antigen: int
+    antibody: int
+    wheels: tuple[float, float]
+
+
+def run(
+    robot: Robot,
+    genome: str | Path | genome_mod.Genome,
+    params: Params,
+    mode: str = IDIOTYPIC,
+    seed: int = 0,
+    log: TextIO | None = None,
+    max_cycles: int = 0,
+) -> Outcome:
+    """Run the 11 blocks until the episode ends (or ``max_cycles`` > 0 cycles have run)."""
+    if mode not in MODES:
+        raise ValueError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
+    rng = np.random.default_rng(seed)  # the robot's one generator: every random choice
+    robot.InitializeRobot()  # 1
+    if not isinstance(genome, genome_mod.Genome):
+        genome = genome_mod.read(genome, params)  # 2
+    net = Network(genome, params)  # 3
+    growth = params.target.growth
+    table = params.reinforcement
+    prev: Cycle | None = None
+    cycles = switches = 0
+    use = [0] * net.n
+    cpu = 0.0
+    read_cpu0 = getattr(robot, "read_cpu_s", 0.0)
+    while True:
+        t0 = time.thread_time()
+        sensors = robot.ReadSensors()  # 4
+        if sensors.done or (max_cycles and cycles >= max_cycles):
+            cpu += time.thread_time() - t0
+            break
+        blob = robot.GetBlobInfo()  # 5
+        j = antigens.antigen(sensors.proximity, blob.seen)  # 6
+        r = 0.0
+        if prev is not None:
+            r = reinforcement.reward(  # 7
+                prev.antigen,
+                j,
+                prev.blob,
+                blob,
+                robot.ObstacleChange(prev.sensors, sensors),
+                sensors.stalled,
+                prev.wheels != (0.0, 0.0),
+                table,
+                growth,
+            )
+            net.reinforce(prev.antibody, prev.antigen, r)  # 8
+        if mode == RL:
+            i = net.select_rl(j, rng)  # 9
+        else:
+            _s, _w, _st, _su, adjusted = net.match(j, rng)  # 9
+            net.update_concentrations(adjusted)  # 10
+            i = net.choose(adjusted, rng)
+        wheels = behaviours.wheel_speeds(net.behaviours[i][j], rng, blob.side)  # 11
+        robot.Execute(*wheels)
+        if prev is not None and i != prev.antibody:
+            switches += 1
+        use[i] += 1
+        if log is not None:
+            log.write(
+                json.dumps(
+                    {
+                        "cycle": cycles,
+                        "t": round(sensors.time, 6),
+                        "pose": [round(v, 5) for v in sensors.pose],
+                        "antigen": j,
+                        "antibody": i,
+                        "wheels": [round(w, 4) for w in wheels],
+                        "reward": r,
+                        "P": [round(float(v), 5) for v in net.P[i]],
+                        "c": [round(float(v), 5) for v in net.c],
+                    }
+                )
+                + "\n"
+            )
+        prev = Cycle(sensors, blob, j, i, wheels)
+        cycles += 1
+        cpu += time.thread_time() - t0
+    ep = robot.Episode()
+    cpu -= getattr(robot, "read_cpu_s", 0.0) - read_cpu0
+    status = ep.get("status", "running")
+    return Outcome(
+        status="stopped" if status == "running" else status,
+        task_time=float(ep.get("time") if ep.get("time") is not None else sensors.time),
+        collisions=int(ep.get("collisions", 0)),
+        cycles=cycles,
+        switches=switches,
+        mode=mode,
+        platform=robot.platform,
+        robot=robot.robot,
+        seed=seed,
+        controller_cpu_s=max(cpu, 0.0),
+        antibody_use=use,
+    )
