@@ -27,7 +27,9 @@ class Platform:
         self.client = client
         self.robot = client.robot
         self.nearer_margin = nearer_margin
-        self.read_cpu_s = 0.0  # CPU time spent inside client.Read (the bench subtracts it)
+        #: thread CPU clock (time.thread_time) when the last client.Read returned: the loop
+        #: counts the controller's own CPU time from there to the end of the cycle
+        self.read_done_at = 0.0
         self.position: Position2dProxy | None = None
 
     def _check_devices(self) -> None:
@@ -40,9 +42,8 @@ class Platform:
             )
 
     def _read(self) -> None:
-        t0 = time.thread_time()
         self.client.Read()
-        self.read_cpu_s += time.thread_time() - t0
+        self.read_done_at = time.thread_time()
 
     def _pose(self) -> tuple[float, float, float]:
         p = self.position

@@ -41,15 +41,15 @@ class EpuckRobot(Platform):
     def ReadSensors(self) -> Sensors:
         """Block 4: wait for the next step's data; the IR rule gives the nearest obstacle."""
         self._read()
-        values = self.ir.GetRanges()
+        values = self.ir.GetRanges().tolist()
         p = self.params.epuck
         return Sensors(
-            proximity=ir_proximity(values, p.obstacle_ir, p.collision_ir),
-            time=self.client.time,
-            pose=self._pose(),
-            stalled=self.position.GetStall(),
-            done=self.client.done,
-            raw=tuple(values.tolist()),
+            ir_proximity(values, p.obstacle_ir, p.collision_ir),
+            self.client.time,
+            self._pose(),
+            self.position.GetStall(),
+            self.client.done,
+            values,
         )
 
     def GetBlobInfo(self) -> BlobInfo:

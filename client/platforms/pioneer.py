@@ -44,15 +44,15 @@ class PioneerRobot(Platform):
     def ReadSensors(self) -> Sensors:
         """Block 4: wait for the next step's data; the sonar rule gives the nearest obstacle."""
         self._read()
-        ranges = self.sonar.GetRanges()
+        ranges = self.sonar.GetRanges().tolist()
         p = self.params.pioneer
         return Sensors(
-            proximity=sonar_proximity(ranges, p.obstacle_m, p.collision_m),
-            time=self.client.time,
-            pose=self._pose(),
-            stalled=self.position.GetStall(),
-            done=self.client.done,
-            raw=tuple(ranges.tolist()),
+            sonar_proximity(ranges, p.obstacle_m, p.collision_m),
+            self.client.time,
+            self._pose(),
+            self.position.GetStall(),
+            self.client.done,
+            ranges,
         )
 
     def GetBlobInfo(self) -> BlobInfo:

@@ -57,28 +57,24 @@ EPUCK_IR_SIDES = (
 PIONEER_SONAR_SIDES = (SIDE_LEFT,) * 4 + (SIDE_RIGHT,) * 6 + (SIDE_REAR,) * 4 + (SIDE_LEFT,) * 2
 
 
-def ir_proximity(
-    values: Sequence[float] | np.ndarray, obstacle: float, collision: float
-) -> Proximity:
+def ir_proximity(values: Sequence[float], obstacle: float, collision: float) -> Proximity:
     """The e-puck rule: index of the largest IR reading; obstacle above tau1, collision tau2."""
-    v = np.asarray(values, dtype=float)
-    if v.size != len(EPUCK_IR_SIDES):
-        raise ValueError(f"expected {len(EPUCK_IR_SIDES)} IR values, got {v.size}")
-    i = int(np.argmax(v))
-    top = float(v[i])
+    v = values if isinstance(values, list) else np.asarray(values, dtype=float).tolist()
+    if len(v) != len(EPUCK_IR_SIDES):
+        raise ValueError(f"expected {len(EPUCK_IR_SIDES)} IR values, got {len(v)}")
+    top = max(v)
+    i = v.index(top)
     level = LEVEL_COLLISION if top > collision else LEVEL_OBSTACLE if top > obstacle else LEVEL_NONE
     return Proximity(EPUCK_IR_SIDES[i], level, top)
 
 
-def sonar_proximity(
-    ranges: Sequence[float] | np.ndarray, obstacle: float, collision: float
-) -> Proximity:
+def sonar_proximity(ranges: Sequence[float], obstacle: float, collision: float) -> Proximity:
     """The Pioneer rule: index of the smallest sonar range; obstacle below tau1, collision tau2."""
-    r = np.asarray(ranges, dtype=float)
-    if r.size != len(PIONEER_SONAR_SIDES):
-        raise ValueError(f"expected {len(PIONEER_SONAR_SIDES)} sonar ranges, got {r.size}")
-    i = int(np.argmin(r))
-    low = float(r[i])
+    r = ranges if isinstance(ranges, list) else np.asarray(ranges, dtype=float).tolist()
+    if len(r) != len(PIONEER_SONAR_SIDES):
+        raise ValueError(f"expected {len(PIONEER_SONAR_SIDES)} sonar ranges, got {len(r)}")
+    low = min(r)
+    i = r.index(low)
     level = LEVEL_COLLISION if low < collision else LEVEL_OBSTACLE if low < obstacle else LEVEL_NONE
     return Proximity(PIONEER_SONAR_SIDES[i], level, -low)
 

@@ -15,6 +15,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from . import params as params_mod
 
 #: Antigens per set (the paper's eight; file codes 0..7).
@@ -208,6 +210,28 @@ def read(path: str | Path, p: params_mod.Params | None = None) -> Genome:
     except OSError as e:
         raise GenomeError(f"{path}: cannot read ({e.strerror or e})") from None
     return parse(text, str(path), p)
+
+
+def random_behaviour(
+    antigen: int, rng: np.random.Generator, p: params_mod.Params | None = None, score: float = 50.0
+) -> Behaviour:
+    """A behaviour for ``antigen`` with every attribute drawn uniformly within its limits."""
+    lim = _limits(p or params_mod.defaults())
+    draw = {f: int(rng.integers(lim[f][0], lim[f][1] + 1)) for f in FIELDS[1:-1]}
+    return Behaviour(antigen=antigen, score=score, **draw)
+
+
+def random_genome(
+    rng: np.random.Generator, n: int = 5, p: params_mod.Params | None = None
+) -> Genome:
+    """``n`` sets of random legal behaviours (a synthetic genome for benchmarks and tests)."""
+    sets = []
+    for k in range(n):
+        rows = tuple(
+            random_behaviour(a, rng, p, float(rng.integers(20, 81))) for a in range(N_ANTIGENS)
+        )
+        sets.append(BehaviourSet(k, float(rng.integers(60, 300)), int(rng.integers(0, 10)), rows))
+    return Genome(tuple(sets), "<random>")
 
 
 def format_genome(sets: Sequence[BehaviourSet], comment: str = "") -> str:

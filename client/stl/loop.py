@@ -32,7 +32,8 @@ import numpy as np
 
 from . import antigens, behaviours, reinforcement
 from . import genome as genome_mod
-from .network import IDIOTYPIC, MODES, RL, Network
+from .antigens import OBSTACLE_RIGHT
+from .network import IDIOTYPIC, MODES, Network
 from .params import Params
 from .sensing import BlobInfo, Sensors
 
@@ -64,7 +65,7 @@ class Outcome:
     platform: str
     robot: str
     seed: int
-    controller_cpu_s: float = 0.0  # CPU time of the loop itself, the sensor waits excluded
+    controller_cpu_s: float = 0.0  # thread CPU time from each Read's return to the cycle's end
     antibody_use: list[int] = field(default_factory=list)  # cycles each antibody ran
 
     def line(self) -> str:
@@ -79,15 +80,32 @@ class Outcome:
         return dict(self.__dict__)
 
 
-@dataclass
-class Cycle:
-    """What one cycle leaves for the next one's block 7."""
-
-    sensors: Sensors
-    blob: BlobInfo
-    antigen: int
-    antibody: int
-    wheels: tuple[float, float]
+def _log_line(
+    cycle: int,
+    sensors: Sensors,
+    j: int,
+    i: int,
+    wheels: tuple[float, float],
+    reward: float,
+    net: Network,
+) -> str:
+    """One cycle of ``--log``: time, pose, antigen, antibody, wheel speeds, P row, conc."""
+    return (
+        json.dumps(
+            {
+                "cycle": cycle,
+                "t": round(sensors.time, 6),
+                "pose": [round(v, 5) for v in sensors.pose],
+                "antigen": j,
+                "antibody": i,
+                "wheels": [round(w, 4) for w in wheels],
+                "reward": reward,
+                "P": [round(v, 5) for v in net.P[i]],
+                "c": [round(v, 5) for v in net.c],
+            }
+        )
+        + "\n"
+    )
 
 
 def run(
@@ -109,66 +127,61 @@ def run(
     net = Network(genome, params)  # 3
     growth = params.target.growth
     table = params.reinforcement
-    prev: Cycle | None = None
+    reward = reinforcement.reward
+    wheel_speeds = behaviours.wheel_speeds
+    antigen = antigens.antigen
+    clock = time.thread_time
+    idiotypic = mode == IDIOTYPIC
+    # what one cycle leaves for the next one's block 7: sensors, blob, antigen, antibody, wheels
+    prev: tuple[Sensors, BlobInfo, int, int, tuple[float, float]] | None = None
     cycles = switches = 0
     use = [0] * net.n
     cpu = 0.0
-    read_cpu0 = getattr(robot, "read_cpu_s", 0.0)
+    timed = hasattr(robot, "read_done_at")
     while True:
-        t0 = time.thread_time()
         sensors = robot.ReadSensors()  # 4
+        t0 = robot.read_done_at if timed else clock()
         if sensors.done or (max_cycles and cycles >= max_cycles):
-            cpu += time.thread_time() - t0
             break
         blob = robot.GetBlobInfo()  # 5
-        j = antigens.antigen(sensors.proximity, blob.seen)  # 6
+        j = antigen(sensors.proximity, blob.seen)  # 6
         r = 0.0
         if prev is not None:
-            r = reinforcement.reward(  # 7
-                prev.antigen,
+            p_sensors, p_blob, p_j, p_i, p_wheels = prev
+            r = reward(  # 7
+                p_j,
                 j,
-                prev.blob,
+                p_blob,
                 blob,
-                robot.ObstacleChange(prev.sensors, sensors),
+                robot.ObstacleChange(p_sensors, sensors) if p_j >= OBSTACLE_RIGHT else 0,
                 sensors.stalled,
-                prev.wheels != (0.0, 0.0),
+                p_wheels != (0.0, 0.0),
                 table,
                 growth,
             )
-            net.reinforce(prev.antibody, prev.antigen, r)  # 8
-        if mode == RL:
-            i = net.select_rl(j, rng)  # 9
-        else:
-            _s, _w, _st, _su, adjusted = net.match(j, rng)  # 9
-            net.update_concentrations(adjusted)  # 10
+            net.reinforce(p_i, p_j, r)  # 8
+            if idiotypic:
+                adjusted = net.adjusted(j, rng)  # 9
+                net.update_concentrations(adjusted)  # 10
+                i = net.choose(adjusted, rng)
+            else:
+                i = net.select_rl(j, rng)  # 9
+            switches += i != p_i
+        elif idiotypic:
+            adjusted = net.adjusted(j, rng)
+            net.update_concentrations(adjusted)
             i = net.choose(adjusted, rng)
-        wheels = behaviours.wheel_speeds(net.behaviours[i][j], rng, blob.side)  # 11
+        else:
+            i = net.select_rl(j, rng)
+        wheels = wheel_speeds(net.behaviours[i][j], rng, blob.side)  # 11
         robot.Execute(*wheels)
-        if prev is not None and i != prev.antibody:
-            switches += 1
         use[i] += 1
         if log is not None:
-            log.write(
-                json.dumps(
-                    {
-                        "cycle": cycles,
-                        "t": round(sensors.time, 6),
-                        "pose": [round(v, 5) for v in sensors.pose],
-                        "antigen": j,
-                        "antibody": i,
-                        "wheels": [round(w, 4) for w in wheels],
-                        "reward": r,
-                        "P": [round(float(v), 5) for v in net.P[i]],
-                        "c": [round(float(v), 5) for v in net.c],
-                    }
-                )
-                + "\n"
-            )
-        prev = Cycle(sensors, blob, j, i, wheels)
+            log.write(_log_line(cycles, sensors, j, i, wheels, r, net))
+        prev = (sensors, blob, j, i, wheels)
         cycles += 1
-        cpu += time.thread_time() - t0
+        cpu += clock() - t0
     ep = robot.Episode()
-    cpu -= getattr(robot, "read_cpu_s", 0.0) - read_cpu0
     status = ep.get("status", "running")
     return Outcome(
         status="stopped" if status == "running" else status,

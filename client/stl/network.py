@@ -50,16 +50,18 @@ def relative_fitness(
 
 
 def argmax(
-    values: np.ndarray, rng: np.random.Generator | None = None, tolerance: float = 0.0
+    values: list[float], rng: np.random.Generator | None = None, tolerance: float = 0.0
 ) -> int:
     """Index of the largest value; values within ``tolerance`` of it are ties for ``rng``.
 
-    Without ``rng`` the first of the ties wins.
+    Without ``rng`` the first of the ties wins. Plain Python: the network is tiny (n x 8), and
+    numpy's per-call cost would dominate the controller's time.
     """
-    top = np.flatnonzero(values >= values.max() - tolerance)
-    if len(top) == 1 or rng is None:
-        return int(top[0])
-    return int(top[rng.integers(len(top))])
+    top = max(values) - tolerance
+    ties = [i for i, v in enumerate(values) if v >= top]
+    if len(ties) == 1 or rng is None:
+        return ties[0]
+    return ties[int(rng.random() * len(ties))]
 
 
 def idiotope(P: np.ndarray) -> np.ndarray:
@@ -73,71 +75,110 @@ def idiotope(P: np.ndarray) -> np.ndarray:
 class Match:
     """Blocks 9-10 of one idiotypic cycle, kept for logs and tests."""
 
-    strength: np.ndarray  # S_i
+    strength: list[float]  # S_i
     winner: int  # round-1 w
-    stimulation: np.ndarray  # st_i
-    suppression: np.ndarray  # su_i
-    adjusted: np.ndarray  # S'_i
+    stimulation: list[float]  # st_i
+    suppression: list[float]  # su_i
+    adjusted: list[float]  # S'_i
     chosen: int  # argmax S'_i c_i after the concentration update
 
 
 class Network:
-    """P, I, the scores behind P and the antibody concentrations of one robot."""
+    """P, I, the scores behind P and the antibody concentrations of one robot.
+
+    ``scores``, ``P``, ``I`` and ``c`` are plain lists (rows = antibodies): the controller runs
+    every 100 ms on matrices of 5 x 8, where Python arithmetic is several times faster than
+    numpy's call overhead. ``matrices()`` gives numpy copies.
+    """
 
     def __init__(self, genome: Genome, params: Params) -> None:
         self.n = genome.n
-        self.mu = relative_fitness(
+        mu = relative_fitness(
             [s.task_time for s in genome.sets],
             [s.collisions for s in genome.sets],
             params.fitness.rho,
         )
-        self.scores = np.array(
-            [[b.score for b in s.behaviours] for s in genome.sets], dtype=float
-        ).reshape(self.n, N_ANTIGENS)
-        self.P = self.scores * self.mu[:, None]
-        self.I = idiotope(self.P)
+        scores = np.array([[b.score for b in s.behaviours] for s in genome.sets], dtype=float)
+        P = scores * mu[:, None]
+        idio = idiotope(P)
+        self.mu: list[float] = mu.tolist()
+        self.scores: list[list[float]] = scores.tolist()
+        self.P: list[list[float]] = P.tolist()
+        self.I: list[list[float]] = idio.tolist()
+        #: the antigens (columns) of each antibody's idiotope, where I_ik = 1
+        self.idiotope_columns = [[k for k in range(N_ANTIGENS) if row[k]] for row in self.I]
+        #: the antibody whose idiotope holds column j (the minimum of column j)
+        self.column_holder = np.argmin(P, axis=0).tolist()
+        #: link[a][b] = sum_k P_bk I_ak: b's paratope against a's idiotope, so that for the
+        #: winner w, st_i = link[w][i] and su_i = link[i][w]. Kept up to date by reinforce.
+        self.link = [
+            [sum([row[k] for k in cols]) for row in self.P] for cols in self.idiotope_columns
+        ]
         self.behaviours = [s.behaviours for s in genome.sets]
         self.score_min = params.reinforcement.score_min
         self.score_max = params.reinforcement.score_max
         self.k: Idiotypic = params.idiotypic
         self.tie = params.selection.tie_tolerance
-        self.c = np.full(self.n, float(self.k.c_init))
-        self.c *= self.n / self.c.sum()
+        self.c = [1.0] * self.n  # the spec's start: 1.0 each, summing to n
+
+    def matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Numpy copies of P, I and the concentrations."""
+        return np.array(self.P), np.array(self.I), np.array(self.c)
 
     # -- block 8 --------------------------------------------------------------------------
     def reinforce(self, i: int, j: int, reward: float) -> None:
         """Add ``reward`` to score_ij (clipped to the score range) and update P_ij."""
-        s = min(self.score_max, max(self.score_min, self.scores[i, j] + reward))
-        self.scores[i, j] = s
-        self.P[i, j] = s * self.mu[i]
+        s = min(self.score_max, max(self.score_min, self.scores[i][j] + reward))
+        self.scores[i][j] = s
+        row = self.P[i]
+        row[j] = s * self.mu[i]
+        a = self.column_holder[j]
+        self.link[a][i] = sum([row[k] for k in self.idiotope_columns[a]])
 
     # -- block 9 --------------------------------------------------------------------------
     def select_rl(self, j: int, rng: np.random.Generator | None = None) -> int:
         """RL only: the antibody with the highest P for antigen j."""
-        return argmax(self.P[:, j], rng, self.tie)
+        return argmax([row[j] for row in self.P], rng, self.tie)
 
     def match(
         self, j: int, rng: np.random.Generator | None = None
-    ) -> tuple[np.ndarray, int, np.ndarray, np.ndarray, np.ndarray]:
+    ) -> tuple[list[float], int, list[float], list[float], list[float]]:
         """Steps 1-3: S, the round-1 winner w, stimulation, suppression and S'."""
-        S = self.P[:, j].copy()
-        w = argmax(S * self.c, rng, self.tie)
-        st = self.P @ self.I[w]
-        su = self.I @ self.P[w]
-        adjusted = S + (self.c[w] / self.n) * (self.k.k1 * st - self.k.k2 * su)
+        c, link = self.c, self.link
+        S = [row[j] for row in self.P]
+        w = argmax([s * ci for s, ci in zip(S, c, strict=True)], rng, self.tie)
+        st = list(link[w])
+        su = [row[w] for row in link]
+        f = c[w] / self.n
+        k1, k2 = self.k.k1, self.k.k2
+        adjusted = [s + f * (k1 * a - k2 * b) for s, a, b in zip(S, st, su, strict=True)]
         return S, w, st, su, adjusted
 
-    # -- block 10 -------------------------------------------------------------------------
-    def update_concentrations(self, adjusted: np.ndarray) -> None:
-        """Step 4: grow antibodies matched above the mean, decay all, floor, rescale to n."""
-        c = self.c
-        c = c + self.k.b * (adjusted - adjusted.mean()) * c - self.k.k3 * c
-        c = np.maximum(self.k.c_min, c)
-        self.c = c * (self.n / c.sum())
+    def adjusted(self, j: int, rng: np.random.Generator | None = None) -> list[float]:
+        """Steps 1-3 without the intermediate lists: S' for antigen j (the loop's fast path)."""
+        c, link, P = self.c, self.link, self.P
+        S = [row[j] for row in P]
+        w = argmax([s * ci for s, ci in zip(S, c, strict=True)], rng, self.tie)
+        lw = link[w]
+        f = c[w] / self.n
+        k1, k2 = f * self.k.k1, f * self.k.k2
+        return [S[i] + k1 * lw[i] - k2 * link[i][w] for i in range(self.n)]
 
-    def choose(self, adjusted: np.ndarray, rng: np.random.Generator | None = None) -> int:
+    # -- block 10 -------------------------------------------------------------------------
+    def update_concentrations(self, adjusted: list[float]) -> None:
+        """Step 4: grow antibodies matched above the mean, decay all, floor, rescale to n."""
+        mean = sum(adjusted) / len(adjusted)
+        b, keep, floor = self.k.b, 1.0 - self.k.k3, self.k.c_min
+        # c_i + b (S'_i - mean) c_i - k3 c_i, floored
+        c = [
+            max(floor, ci * (keep + b * (a - mean))) for ci, a in zip(self.c, adjusted, strict=True)
+        ]
+        scale = self.n / sum(c)
+        self.c = [ci * scale for ci in c]
+
+    def choose(self, adjusted: list[float], rng: np.random.Generator | None = None) -> int:
         """Step 5: the antibody to execute, argmax S'_i c_i."""
-        return argmax(adjusted * self.c, rng, self.tie)
+        return argmax([a * ci for a, ci in zip(adjusted, self.c, strict=True)], rng, self.tie)
 
     def select_idiotypic(self, j: int, rng: np.random.Generator | None = None) -> Match:
         """Steps 1-5 for antigen j: the match, the concentration update and the choice."""

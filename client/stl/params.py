@@ -91,7 +91,6 @@ class Idiotypic:
     b: float
     k3: float
     c_min: float
-    c_init: float
 
 
 @dataclass(frozen=True)
@@ -181,7 +180,6 @@ _CHECKS: dict[str, tuple[str, Callable[[float], bool]]] = {
     "idiotypic.b": ("a number >= 0", _nonneg),
     "idiotypic.k3": ("a number in [0, 1)", lambda x: 0 <= x < 1),
     "idiotypic.c_min": ("a number > 0", _pos),
-    "idiotypic.c_init": ("a number > 0", _pos),
     "selection.tie_tolerance": ("a number >= 0", _nonneg),
 }
 
@@ -213,8 +211,8 @@ _RELATIONS: list[tuple[str, Callable[[dict[str, dict[str, Any]]], bool], str]] =
         "reinforcement.score_min",
     ),
     (
-        "c_min must not exceed c_init",
-        lambda v: v["idiotypic"]["c_min"] <= v["idiotypic"]["c_init"],
+        "c_min must not exceed 1 (the starting concentration of every antibody)",
+        lambda v: v["idiotypic"]["c_min"] <= 1.0,
         "idiotypic.c_min",
     ),
 ]

@@ -6,7 +6,8 @@ antigens and the reinforcement read only these, which is how one loop drives bot
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from collections.abc import Sequence
+from typing import NamedTuple
 
 #: Side of the robot an obstacle is on (the paper's antigen groups).
 SIDE_RIGHT, SIDE_REAR, SIDE_LEFT = 0, 1, 2
@@ -16,8 +17,7 @@ LEVEL_NONE, LEVEL_OBSTACLE, LEVEL_COLLISION = 0, 1, 2
 BLOB_LEFT, BLOB_CENTRE, BLOB_RIGHT = 0, 1, 2
 
 
-@dataclass(frozen=True)
-class Proximity:
+class Proximity(NamedTuple):
     """The nearest obstacle as the paper's rules read it from IR or sonar."""
 
     side: int  # SIDE_*
@@ -25,20 +25,19 @@ class Proximity:
     nearness: float  # higher = closer, in the platform's own unit (IR raw, or -metres)
 
 
-@dataclass(frozen=True)
-class Sensors:
-    """Block 4's result: one control cycle's sensor state."""
+class Sensors(NamedTuple):
+    """Block 4's result: one control cycle's sensor state (a NamedTuple: it is made 10 times a
+    second, and the controller's time budget is a tenth of a simulation step)."""
 
     proximity: Proximity
     time: float  # sim time of the data (s)
     pose: tuple[float, float, float]  # (x m, y m, yaw rad)
     stalled: bool  # the robot's last move was refused (it is pushing against something)
     done: bool  # the episode has ended (goal or time out)
-    raw: tuple[float, ...] = field(default=(), repr=False)  # the IR values or sonar ranges
+    raw: Sequence[float] = ()  # the IR values or sonar ranges
 
 
-@dataclass(frozen=True)
-class BlobInfo:
+class BlobInfo(NamedTuple):
     """Block 5's result: is the target seen, where is its largest blob, how big (pixels)."""
 
     seen: bool
