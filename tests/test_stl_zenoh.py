@@ -134,3 +134,48 @@ def test_bench_stl_reports_the_ratio():
     assert out["target_ratio"] == 0.10
     assert isinstance(out["within_target"], bool)
     json.dumps(out)
+
+
+def test_cli_unwritable_log(tmp_path: Path):
+    err = _cli_error(
+        "--genome",
+        str(DATA / "pioneer-s1.genome"),
+        "--platform",
+        "pioneer",
+        "--log",
+        str(tmp_path / "no" / "such" / "dir.jsonl"),
+    )
+    assert "dir.jsonl: No such file or directory" in err
+
+
+def test_cli_platform_mismatch_and_steps(tmp_path: Path):
+    with procs.server(str(WORLDS / "s1.world")) as (endpoint, _proc):
+        r = run_cli(
+            "run",
+            "stl",
+            "--genome",
+            str(DATA / "epuck-training.genome"),
+            "--platform",
+            "epuck",
+            "--connect",
+            endpoint,
+        )
+        assert r.returncode == 2
+        assert r.stderr.strip().startswith("zenstage run stl: robot r0 has no diffwheels:0")
+        r = run_cli(
+            "run",
+            "stl",
+            "--genome",
+            str(DATA / "pioneer-s1.genome"),
+            "--platform",
+            "pioneer",
+            "--mode",
+            "rl",
+            "--connect",
+            endpoint,
+            "--steps",
+            "20",
+        )
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.startswith("stl: stopped at 2.0 s, ")
+    assert "(pioneer r0, rl, seed 0, 20 cycles" in r.stdout

@@ -18,12 +18,13 @@ from pathlib import Path
 
 import numpy as np
 
+from ... import worlds as worlds_pkg
 from . import genome as genome_mod
 from . import loop
 from . import params as params_mod
 from .network import IDIOTYPIC, RL
 
-WORLD = Path(__file__).resolve().parents[2] / "worlds" / "s1.world"
+WORLD = Path(worlds_pkg.__file__).resolve().parent / "s1.world"
 #: Control cycles per mode and world steps timed (each ~0.3 ms of CPU: about a second in all).
 CYCLES = 2000
 STEPS = 2000

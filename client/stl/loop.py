@@ -160,19 +160,14 @@ def run(
                 growth,
             )
             net.reinforce(p_i, p_j, r)  # 8
-            if idiotypic:
-                adjusted = net.adjusted(j, rng)  # 9
-                net.update_concentrations(adjusted)  # 10
-                i = net.choose(adjusted, rng)
-            else:
-                i = net.select_rl(j, rng)  # 9
-            switches += i != p_i
-        elif idiotypic:
-            adjusted = net.adjusted(j, rng)
-            net.update_concentrations(adjusted)
-            i = net.choose(adjusted, rng)
+        if idiotypic:
+            adjusted = net.adjusted(j, rng)  # 9: S' from S, the winner's idiotope, c
+            net.update_concentrations(adjusted)  # 10
+            i = net.choose(adjusted, rng)  # (9, the spec's step 5: argmax S' c)
         else:
-            i = net.select_rl(j, rng)
+            i = net.select_rl(j, rng)  # 9: argmax P
+        if prev is not None and i != prev[3]:
+            switches += 1
         wheels = wheel_speeds(net.behaviours[i][j], rng, blob.side)  # 11
         robot.Execute(*wheels)
         use[i] += 1

@@ -107,37 +107,41 @@ def main(args: argparse.Namespace) -> int:
     except (genome_mod.GenomeError, params_mod.ParamsError) as e:
         print(f"zenstage run stl: {e}", file=sys.stderr)
         return EXIT_USER_ERROR
-    try:
-        client = PlayerClient(
-            robot=getattr(args, "robot", None),
-            connect=getattr(args, "connect", None),
-            name=getattr(args, "name", None),
-            timeout=getattr(args, "timeout", 2.0),
-        )
-    except PlayerError as e:
-        print(f"zenstage run stl: {e.GetErrorStr()}", file=sys.stderr)
-        return EXIT_USER_ERROR
-    try:
-        outcome = run(
-            g,
-            opts.platform,
-            opts.mode,
-            client=client,
-            seed=int(getattr(args, "seed", 0) or 0),
-            params=p,
-            log=opts.log,
-            max_cycles=int(getattr(args, "steps", 0) or 0),
-        )
-    except PlatformError as e:
-        print(f"zenstage run stl: {e}", file=sys.stderr)
-        return EXIT_USER_ERROR
-    except OSError as e:
-        print(f"zenstage run stl: {e.filename or ''}: {e.strerror or e}", file=sys.stderr)
-        return EXIT_USER_ERROR
-    except PlayerError as e:
-        print(f"zenstage run stl: {e}", file=sys.stderr)
-        return EXIT_RUN_ERROR
-    finally:
-        client.close()
+    with contextlib.ExitStack() as stack:
+        log = None
+        if opts.log:
+            try:
+                log = stack.enter_context(open(opts.log, "w", encoding="utf-8"))  # noqa: SIM115
+            except OSError as e:
+                print(f"zenstage run stl: {opts.log}: {e.strerror or e}", file=sys.stderr)
+                return EXIT_USER_ERROR
+        try:
+            client = PlayerClient(
+                robot=getattr(args, "robot", None),
+                connect=getattr(args, "connect", None),
+                name=getattr(args, "name", None),
+                timeout=getattr(args, "timeout", 2.0),
+            )
+        except PlayerError as e:
+            print(f"zenstage run stl: {e.GetErrorStr()}", file=sys.stderr)
+            return EXIT_USER_ERROR
+        stack.callback(client.close)
+        try:
+            outcome = run(
+                g,
+                opts.platform,
+                opts.mode,
+                client=client,
+                seed=int(getattr(args, "seed", 0) or 0),
+                params=p,
+                log=log,
+                max_cycles=int(getattr(args, "steps", 0) or 0),
+            )
+        except PlatformError as e:
+            print(f"zenstage run stl: {e}", file=sys.stderr)
+            return EXIT_USER_ERROR
+        except PlayerError as e:
+            print(f"zenstage run stl: {e}", file=sys.stderr)
+            return EXIT_RUN_ERROR
     print(outcome.line(), flush=True)
     return 0
