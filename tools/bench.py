@@ -242,6 +242,14 @@ def main(args: argparse.Namespace) -> int:
             for k, v in res.items():
                 print(f"{k}: {v}")
             return 0
+    elif args.what == "stl":
+        from ..client.stl.bench import bench_stl
+
+        res = bench_stl()
+        if not args.json:
+            for k, v in res.items():
+                print(f"{k}: {v}")
+            return 0
     elif args.what == "sensors":
         res = bench_sensors(args.steps)
         if args.json:
