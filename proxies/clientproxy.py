@@ -44,7 +44,10 @@ class ClientProxy:
         """Turn a data message into the proxy's fields (per interface)."""
 
     def _send(self, msg: dict) -> None:
-        self.client._command(self._key("cmd"), msg)
+        key = self.__dict__.get("_cmd_key")
+        if key is None:
+            key = self._cmd_key = self._key("cmd")
+        self.client._command(key, msg)
 
     def _request(self, fun: str, req: str, msg: dict | None = None) -> dict:
         return self.client._request(fun, self._req_key(req), msg)
