@@ -8,7 +8,6 @@ placing the body needs only the model's global pose.
 
 from __future__ import annotations
 
-import math
 import os
 from dataclasses import dataclass, field
 
@@ -256,7 +255,3 @@ def default_name(parent: Model | None, kind: str, counts: dict) -> str:
     n = counts.get(key, 0)
     counts[key] = n + 1
     return f"{parent.name}.{kind}:{n}" if parent else f"{kind}:{n}"
-
-
-def heading_vector(a: float) -> tuple[float, float]:
-    return math.cos(a), math.sin(a)
