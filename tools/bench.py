@@ -231,50 +231,59 @@ def bench_sensors(steps: int = 0) -> dict:
     return out
 
 
+def _print_step(res: dict) -> None:
+    for c in res["cases"]:
+        print(
+            f"{c['robots']:5d} robots: {c['x_real_time']:9.1f} x real time "
+            f"({c['steps_per_s']:.0f} steps/s), baseline without broad phase "
+            f"{c['baseline_no_broadphase_x_real_time']:.1f} x  -> {c['speedup_vs_baseline']}x"
+        )
+    t = res["target"]
+    print(f"target: 1000 robots >= 50x real time: {'met' if t['met'] else 'NOT met'}")
+
+
+def _print_sensors(res: dict) -> None:
+    for c in res["cases"]:
+        print(
+            f"{c['case']:28s} {c['x_real_time']:9.1f} x real time, pymunk ray by ray "
+            f"{c['baseline_pymunk_ray_by_ray_x_real_time']:.2f} x -> "
+            f"{c['speedup_vs_baseline']}x; peak {c['peak_rss_mb']} MB"
+        )
+    for k, v in res["targets"].items():
+        print(f"target {k}: {v}")
+
+
+def _print_fields(res: dict) -> None:
+    for k, v in res.items():
+        print(f"{k}: {v}")
+
+
+def _run_loop(steps: int) -> dict:
+    from .loopbench import bench_loop
+
+    return bench_loop(steps)
+
+
+def _run_stl(steps: int) -> dict:
+    from ..client.stl.bench import bench_stl
+
+    return bench_stl()
+
+
+#: benchmark name -> (run(steps) -> figures, print figures for a person)
+BENCHMARKS = {
+    "step": (bench_step, _print_step),
+    "sensors": (bench_sensors, _print_sensors),
+    "loop": (_run_loop, _print_fields),
+    "stl": (_run_stl, _print_fields),
+}
+
+
 def main(args: argparse.Namespace) -> int:
-    if args.what == "step":
-        res = bench_step(args.steps)
-    elif args.what == "loop":
-        from .loopbench import bench_loop
-
-        res = bench_loop(args.steps)
-        if not args.json:
-            for k, v in res.items():
-                print(f"{k}: {v}")
-            return 0
-    elif args.what == "stl":
-        from ..client.stl.bench import bench_stl
-
-        res = bench_stl()
-        if not args.json:
-            for k, v in res.items():
-                print(f"{k}: {v}")
-            return 0
-    elif args.what == "sensors":
-        res = bench_sensors(args.steps)
-        if args.json:
-            print(json.dumps(res))
-        else:
-            for c in res["cases"]:
-                print(
-                    f"{c['case']:28s} {c['x_real_time']:9.1f} x real time, pymunk ray by ray "
-                    f"{c['baseline_pymunk_ray_by_ray_x_real_time']:.2f} x -> "
-                    f"{c['speedup_vs_baseline']}x; peak {c['peak_rss_mb']} MB"
-                )
-            for k, v in res["targets"].items():
-                print(f"target {k}: {v}")
-        return 0
-    else:  # pragma: no cover - argparse restricts choices
-        raise SystemExit(f"unknown benchmark {args.what}")
+    run, show = BENCHMARKS[args.what]
+    res = run(args.steps)
     if args.json:
         print(json.dumps(res))
     else:
-        for c in res["cases"]:
-            print(
-                f"{c['robots']:5d} robots: {c['x_real_time']:9.1f} x real time "
-                f"({c['steps_per_s']:.0f} steps/s), baseline without broad phase "
-                f"{c['baseline_no_broadphase_x_real_time']:.1f} x  -> {c['speedup_vs_baseline']}x"
-            )
-        t = res["target"]
-        print(f"target: 1000 robots >= 50x real time: {'met' if t['met'] else 'NOT met'}")
+        show(res)
     return 0
