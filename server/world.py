@@ -116,6 +116,12 @@ class World:
         self.rangers = [m for m in self.models if isinstance(m, RangerModel)]
         self.blobfinders = [m for m in self.models if isinstance(m, BlobfinderModel)]
         self.cameras = [m for m in self.models if isinstance(m, CameraModel)]
+        #: model index -> row in its sensor array (rangers, blobfinders, cameras)
+        self._row = {
+            m.index: k
+            for group in (self.rangers, self.blobfinders, self.cameras)
+            for k, m in enumerate(group)
+        }
         self._build_scene()
         self.reset(seed)
 
@@ -333,13 +339,13 @@ class World:
             self.camera_array.update(self.caster, self.poses)
 
     def ranger_reading(self, m: RangerModel) -> RangerReading:
-        return self.ranger_array.reading(self.rangers.index(m))
+        return self.ranger_array.reading(self._row[m.index])
 
     def blobs(self, m: BlobfinderModel) -> list[Blob]:
-        return self.blob_array.blobs[self.blobfinders.index(m)]
+        return self.blob_array.blobs[self._row[m.index]]
 
     def image(self, m: CameraModel) -> np.ndarray:
-        return self.camera_array.images[self.cameras.index(m)]
+        return self.camera_array.images[self._row[m.index]]
 
     def _build_physics(self) -> None:
         static: list[StaticPart] = []
