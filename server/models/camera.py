@@ -124,38 +124,40 @@ class CameraArray:
         ox, oy, ang = place_rays(self.local, self.slot, poses)
         ri, si, t = caster.all_hits(Rays(ox, oy, ang, self.length, self.z, self.slot, CAMERA))
         self.last_rays = (ox, oy, ang)  # kept for drawing
-        cams = self.cam[ri]
-        rmin = np.array([m.range_min for m in self.models])[cams]
-        keep = t >= rmin
-        ri, si, t, cams = ri[keep], si[keep], t[keep], cams[keep]
-        flat = np.concatenate([b.reshape(-1, 3) for b in self._background]).copy()
-        if len(ri):
-            depth = np.maximum(t * np.cos(self.offset[ri]), 1e-6)
-            hh = np.array([m.height for m in self.models], dtype=float)[cams]
-            fv = (hh / 2.0) / np.tan(np.array([m.vfov for m in self.models])[cams] / 2.0)
-            tilt = np.array([m.tilt for m in self.models])[cams]
-            zc = self.z[ri]
-            seg = caster.current
-            row_top = hh / 2.0 - fv * ((seg.zmax[si] - zc) / depth - np.tan(tilt))
-            row_bot = hh / 2.0 - fv * ((seg.zmin[si] - zc) / depth - np.tan(tilt))
-            r0 = np.clip(np.ceil(row_top - 0.5), 0, hh).astype(np.int64)
-            r1 = np.clip(np.floor(row_bot - 0.5), -1, hh - 1).astype(np.int64)
-            n = np.maximum(r1 - r0 + 1, 0)
-            hit_of = np.repeat(np.arange(len(ri)), n)
-            rows = r0[hit_of] + (np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n))
-            widths = np.array([m.width for m in self.models])
-            pix = (
-                np.array(self.pixel_base)[cams[hit_of]]
-                + rows * widths[cams[hit_of]]
-                + self.column[ri[hit_of]].astype(np.int64)
-            )
-            order = np.lexsort((depth[hit_of], pix))
-            pix_sorted = pix[order]
-            first = np.ones(len(order), dtype=bool)
-            first[1:] = pix_sorted[1:] != pix_sorted[:-1]
-            win = order[first]
-            rgb = np.round(seg.color[si[hit_of[win]], :3] * 255).astype(np.uint8)
-            flat[pix[win]] = rgb
+        seg = caster.current
+        first_ray = 0
         self.images = []
-        for m, b in zip(self.models, self.pixel_base, strict=True):
-            self.images.append(flat[b : b + m.width * m.height].reshape(m.height, m.width, 3))
+        for m, bg in zip(self.models, self._background, strict=True):
+            lo, hi = np.searchsorted(ri, [first_ray, first_ray + m.width])
+            self.images.append(self._paint(m, bg, ri[lo:hi], si[lo:hi], t[lo:hi], seg))
+            first_ray += m.width
+
+    def _paint(self, m: CameraModel, background: np.ndarray, ri, si, t, seg) -> np.ndarray:
+        """One camera's image from its hits (sorted by column, then distance).
+
+        A z-buffer without a loop: a hit paints the rows of its span that no nearer hit of the
+        same column covers (a running count of covering hits, per column, via one cumsum).
+        """
+        img = background.copy()
+        keep = t >= m.range_min
+        ri, si, t = ri[keep], si[keep], t[keep]
+        if len(ri) == 0:
+            return img
+        h = m.height
+        depth = np.maximum(t * np.cos(self.offset[ri]), 1e-6)
+        fv = (h / 2.0) / math.tan(m.vfov / 2.0)
+        tilt = math.tan(m.tilt)
+        zc = self.z[ri]
+        top = h / 2.0 - fv * ((seg.zmax[si] - zc) / depth - tilt)
+        bot = h / 2.0 - fv * ((seg.zmin[si] - zc) / depth - tilt)
+        rows = np.arange(h)[None, :]
+        span = (rows >= np.ceil(top - 0.5)[:, None]) & (rows <= np.floor(bot - 0.5)[:, None])
+        covered = np.cumsum(span, axis=0, dtype=np.int32)
+        new_col = np.ones(len(ri), dtype=bool)
+        new_col[1:] = ri[1:] != ri[:-1]
+        start = np.maximum.accumulate(np.where(new_col, np.arange(len(ri)), 0))
+        before = covered - span - np.where((start > 0)[:, None], covered[start - 1], 0)
+        hit, row = np.nonzero(span & (before == 0))
+        rgb = np.round(seg.color[si[hit], :3] * 255).astype(np.uint8)
+        img[row, self.column[ri[hit]].astype(np.int64)] = rgb
+        return img
