@@ -304,12 +304,9 @@ class RayCaster:
             np.vstack([x0, -y0, -np.ones_like(x0)]),
         )
 
-    def first_hits_masked(self, ox, oy, ang, length, plan: tuple) -> Hits:
-        """Nearest hit of each ray among the segments its mask allows (brute force, one
-        matrix for rays of every kind)."""
+    def _masked_matrix(self, ox, oy, ang, length, plan: tuple) -> np.ndarray:
+        """(R, k) distances to the plan's k columns; inf where the mask or geometry says no."""
         cols, mask, terms = plan
-        if len(cols) == 0:
-            return Hits(length.copy(), np.full(len(ox), -1, dtype=np.int64))
         d_t, n_t, u_t = (
             terms if terms is not None else self._segment_terms(self.current.edges[cols])
         )
@@ -321,11 +318,32 @@ class RayCaster:
             t = tn / den
             u = un / den
         ok = mask & (t >= 0.0) & (t <= length[:, None]) & (u >= 0.0) & (u <= 1.0)
-        t = np.where(ok, t, np.inf)
+        return np.where(ok, t, np.inf)
+
+    def first_hits_masked(self, ox, oy, ang, length, plan: tuple) -> Hits:
+        """Nearest hit of each ray among the segments its mask allows (brute force, one
+        matrix for rays of every kind)."""
+        cols = plan[0]
+        if len(cols) == 0:
+            return Hits(length.copy(), np.full(len(ox), -1, dtype=np.int64))
+        t = self._masked_matrix(ox, oy, ang, length, plan)
         j = np.argmin(t, axis=1)
         d = t[np.arange(len(j)), j]
         hit = d < np.inf
         return Hits(np.where(hit, d, length), np.where(hit, cols[j], -1))
+
+    def all_hits_masked(self, ox, oy, ang, length, plan: tuple):
+        """Every hit (ray, segment, distance) among the mask's segments, sorted by ray then
+        distance (what cameras paint)."""
+        cols = plan[0]
+        if len(cols) == 0:
+            z = np.zeros(0, dtype=np.int64)
+            return z, z, np.zeros(0)
+        t = self._masked_matrix(ox, oy, ang, length, plan)
+        ri, sj = np.nonzero(t < np.inf)  # row-major: already grouped by ray
+        d = t[ri, sj]
+        order = np.lexsort((d, ri))
+        return ri[order], cols[sj[order]], d[order]
 
     def first_hits(self, rays: Rays) -> Hits:
         """The nearest hit of every ray."""

@@ -284,8 +284,16 @@ class World:
         self._build_fused()
 
     def _build_fused(self) -> None:
-        """For small worlds: rangers' and blobfinders' rays in one precomputed-mask matrix."""
+        """For small worlds: rangers' and blobfinders' rays in one precomputed-mask matrix,
+        and the cameras' in another."""
         self._fused = None
+        self._camera_plan = None
+        cam = self.camera_array
+        if len(cam.local):
+            self.caster.update(np.array([m.pose2d for m in self.positions]).reshape(-1, 3))
+            if len(cam.local) * len(self.caster.current.edges) <= raycast.BRUTE_FORCE_MAX_PAIRS:
+                plan = self.caster.fused_plan(self.caster.static_mask(cam.rays()))
+                self._camera_plan = plan if plan[2] is not None else None
         ra, ba = self.ranger_array, self.blob_array
         n = len(ra.local) + len(ba.local)
         if n == 0:
@@ -315,7 +323,8 @@ class World:
 
     def sense(self) -> None:
         """Compute every sensor's data for the current poses (done after each step)."""
-        if self._fused is None or self._fused[3][2] is None or self.cameras:
+        fused_static = self._fused is not None and self._fused[3][2] is not None
+        if not fused_static or (self.cameras and self._camera_plan is None):
             self.caster.update(self.poses)  # robot bodies are seen by someone: move them
         if self._fused is not None:
             local, slot, length, plan, nr = self._fused
@@ -336,7 +345,7 @@ class World:
             if self.blobfinders:
                 self.blob_array.update(self.caster, self.poses)
         if self.cameras:
-            self.camera_array.update(self.caster, self.poses)
+            self.camera_array.update(self.caster, self.poses, self._camera_plan)
 
     def ranger_reading(self, m: RangerModel) -> RangerReading:
         return self.ranger_array.reading(self._row[m.index])

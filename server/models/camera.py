@@ -118,11 +118,19 @@ class CameraArray:
         img[horizon:] = np.round(np.array(m.floor_color[:3]) * 255)
         return img
 
-    def update(self, caster: RayCaster, poses: np.ndarray) -> None:
+    def rays(self) -> Rays:
+        """This array's rays at the origin (for planning a precomputed mask)."""
+        n = len(self.local)
+        return Rays(np.zeros(n), np.zeros(n), np.zeros(n), self.length, self.z, self.slot, CAMERA)
+
+    def update(self, caster: RayCaster, poses: np.ndarray, plan: tuple | None = None) -> None:
         if len(self.local) == 0:
             return
         ox, oy, ang = place_rays(self.local, self.slot, poses)
-        ri, si, t = caster.all_hits(Rays(ox, oy, ang, self.length, self.z, self.slot, CAMERA))
+        if plan is not None:
+            ri, si, t = caster.all_hits_masked(ox, oy, ang, self.length, plan)
+        else:
+            ri, si, t = caster.all_hits(Rays(ox, oy, ang, self.length, self.z, self.slot, CAMERA))
         self.last_rays = (ox, oy, ang)  # kept for drawing
         seg = caster.current
         first_ray = 0

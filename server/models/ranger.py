@@ -178,6 +178,7 @@ class RangerArray:
         uniform = n_s > 0 and bool(np.all(counts == counts[0])) and bool(np.all(pad >= 0))
         nearest = bool(np.all(self.reduce == _NEAREST)) and not self.is_lookup.any()
         self.simple = pad if uniform and nearest else None
+        self.single = pad[:, 0].copy() if uniform and pad.shape[1] == 1 else None
         self.ray_values = np.zeros(len(local))
         self.ray_intensity = np.zeros(len(local))
         self.values = np.zeros(n_s)
@@ -217,6 +218,9 @@ class RangerArray:
         inten = np.where(hit, caster.current.ranger_return[np.maximum(hits.seg, 0)], 0.0)
         self.ray_values, self.ray_intensity = v, inten
         # reduce samples per sensor
+        if self.single is not None:  # one sample per sensor: every reduction is the sample
+            self.values, self.intensity = v[self.single], inten[self.single]
+            return
         if self.simple is not None:  # every sensor: same samples, no table, nearest
             j = np.argmin(v[self.simple], axis=1)
             pick = self.simple[np.arange(len(j)), j]
