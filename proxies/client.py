@@ -25,6 +25,8 @@ REQUEST_TIMEOUT = 5.0
 READ_TIMEOUT = 30.0
 #: Chosen: a Read that has waited this long (s) asks for the current data directly.
 RESYNC_AFTER = 1.0
+#: Chosen: how often (s) a waiting Read checks that the server is still there.
+ALIVE_CHECK_S = 0.1
 
 
 class PlayerError(Exception):
@@ -271,6 +273,7 @@ class PlayerClient:
         start = time.monotonic()
         deadline = start + self._read_timeout
         resync = start + RESYNC_AFTER
+        waited = False
         with self._cond:
             while not self._ready_for(target):
                 if time.monotonic() > resync:  # a lost sample must not stall the loop
@@ -283,7 +286,8 @@ class PlayerClient:
                     continue
                 if ended and self._clock_in is not None and self._clock_in.get("done"):
                     break
-                if not self.transport.server_alive():
+                # the first wait of a Read is the usual short one; ask about the server after
+                if waited and not self.transport.server_alive():
                     raise PlayerError(
                         "PlayerClient::Read()",
                         f"server {self.prefix} at {self.transport.endpoint} is gone",
@@ -294,7 +298,8 @@ class PlayerClient:
                         "PlayerClient::Read()",
                         f"no data from {self.prefix} for {self._read_timeout:g} s",
                     )
-                self._cond.wait(min(left, 0.1))
+                self._cond.wait(min(left, ALIVE_CHECK_S))
+                waited = True
             self._adopt()
         self._first_read = False
 
