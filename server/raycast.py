@@ -206,29 +206,15 @@ class RayCaster:
             keep &= sl != rays.slot[0]
         if not keep.all():
             cols = cols[keep]
-        e = seg.edges[cols]
-        x0, y0 = e[:, 0], e[:, 1]
-        ex, ey = e[:, 2] - x0, e[:, 3] - y0
-        c, s = np.cos(rays.angle), np.sin(rays.angle)
-        one = np.ones_like(c)
-        # The three (R, k) terms of the 2-D line intersection as small matrix products (one
-        # BLAS call each beats broadcasting for these shapes):
-        #   den = c*ey - s*ex,  tn = (x0*ey - y0*ex) - ox*ey + oy*ex,  un = s*x0 - c*y0 - b
-        den = np.column_stack([c, s]) @ np.vstack([ey, -ex])
-        tn = np.column_stack([one, rays.ox, rays.oy]) @ np.vstack([x0 * ey - y0 * ex, -ey, ex])
-        b = rays.ox * s - rays.oy * c
-        un = np.column_stack([s, c, b]) @ np.vstack([x0, -y0, -np.ones_like(x0)])
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = tn / den
-            u = un / den
-        ok = (t >= 0.0) & (t <= rays.length[:, None]) & (u >= 0.0) & (u <= 1.0)
+        mask = np.ones((1, len(cols)), dtype=bool)
         if not one_owner and np.any(sl >= 0):
             s2 = seg.slot[cols]
-            ok &= ~((s2[None, :] >= 0) & (s2[None, :] == rays.slot[:, None]))
+            mask = mask & ~((s2[None, :] >= 0) & (s2[None, :] == rays.slot[:, None]))
         if not z_const:
             z = rays.z[:, None]
-            ok &= (seg.zmin[cols][None, :] <= z) & (seg.zmax[cols][None, :] >= z)
-        return cols, np.where(ok, t, np.inf)  # parallel rays give inf/nan: not ok
+            mask = mask & (seg.zmin[cols][None, :] <= z) & (seg.zmax[cols][None, :] >= z)
+        t = self._masked_matrix(rays.ox, rays.oy, rays.angle, rays.length, (cols, mask, None))
+        return cols, t
 
     def _pair_distances(self, rays: Rays, ri: np.ndarray, si: np.ndarray):
         """Exact distances for candidate (ray, segment) pairs; only valid hits are kept."""
