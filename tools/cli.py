@@ -70,6 +70,11 @@ def cmd_serve(args: argparse.Namespace) -> int:
     from ..server.service import ServeOptions, Service, ServiceError
 
     w = _load_world(args.world, args.seed, args.quiet)
+    if args.quit_time is not None:
+        if not args.quit_time >= 0:
+            print(f"zenstage: --quit-time must be >= 0 s, got {args.quit_time}", file=sys.stderr)
+            return EXIT_USER_ERROR
+        w.quit_time = args.quit_time
     speedup = args.speedup if args.speedup is not None else w.speedup
     opts = ServeOptions(
         listen=args.listen,
@@ -156,6 +161,18 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return demo.main(args)
 
 
+def cmd_evolve(args: argparse.Namespace) -> int:
+    from . import evolve
+
+    return evolve.main(args)
+
+
+def cmd_experiment(args: argparse.Namespace) -> int:
+    from . import experiment
+
+    return experiment.main(args)
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     from . import bench
 
@@ -203,6 +220,7 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--seed", type=int, default=0)
     v.add_argument("--zenoh-config", help="a Zenoh JSON5 config file (routers, TLS, ACL)")
     v.add_argument("--stay", action="store_true", help="keep serving after quit_time")
+    v.add_argument("--quit-time", type=float, help="episode limit in s (default: the world's)")
     v.add_argument("-q", "--quiet", action="store_true")
     v.set_defaults(func=cmd_serve)
 
@@ -218,10 +236,39 @@ def build_parser() -> argparse.ArgumentParser:
 
     d = sub.add_parser("demo", help="server + controller over Zenoh on a bundled world")
     d.add_argument("--world", help="world file (default: worlds/s1.world)")
-    d.add_argument("--steps", type=int, default=3000, help="at most this many steps")
+    d.add_argument("--genome", help="genetic sequence file (default: genomes/epuck-evolved.txt)")
+    d.add_argument("--mode", default="idiotypic", help="idiotypic (default) or rl")
+    d.add_argument("--steps", type=int, default=0, help="stop after this many cycles (0: episode)")
     d.add_argument("--seed", type=int, default=1)
     d.add_argument("-o", "--output", default="demo-trail.png")
     d.set_defaults(func=cmd_demo)
+
+    e = sub.add_parser("evolve", help="the LTL phase: evolve e-puck behaviour sets (a GA)")
+    e.add_argument("--world", default="worlds/training.world", help="the training world")
+    e.add_argument("--populations", type=int, default=5, help="n, populations (one set each)")
+    e.add_argument("--size", type=int, default=10, help="x, robots per population")
+    e.add_argument("--mutation", type=float, default=0.05, help="per-attribute mutation rate")
+    e.add_argument("--seed", type=int, default=0, help="seed of every random choice")
+    e.add_argument("--out", default="epuck-evolved.txt", help="the genetic sequence file")
+    e.add_argument("--params", help="a TOML file overriding client/stl/defaults.toml")
+    where = e.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, help="local processes (default: all cores)")
+    where.add_argument("--scheduler", help="a Dask scheduler, e.g. tcp://HOST:8786")
+    e.set_defaults(func=cmd_evolve)
+
+    x = sub.add_parser("experiment", help="the transfer experiment: Table 2, trails, boxplots")
+    x.add_argument("--worlds", nargs="+", default=["s1", "s2", "s3"], help="bundled names or files")
+    x.add_argument("--runs", type=int, default=30, help="runs per world and mode")
+    x.add_argument("--genome", help="genetic sequence file (default: genomes/epuck-evolved.txt)")
+    x.add_argument("--out", default="results", help="directory for runs.jsonl and the report")
+    x.add_argument("--platform", choices=["pioneer", "epuck"], help="default: by the worlds")
+    x.add_argument("--seed", type=int, default=0, help="seed of every pair seed")
+    x.add_argument("--limit", type=float, help="fail limit in s (default: the world's quit_time)")
+    x.add_argument("--params", help="a TOML file overriding client/stl/defaults.toml")
+    where = x.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, help="local processes (default: all cores)")
+    where.add_argument("--scheduler", help="a Dask scheduler, e.g. tcp://HOST:8786")
+    x.set_defaults(func=cmd_experiment)
 
     b = sub.add_parser("bench", help="benchmarks (print figures and ratios)")
     b.add_argument("what", choices=["step", "sensors", "loop", "stl"], help="what to measure")

@@ -1,59 +1,66 @@
-"""``zenstage demo``: a real server and a controller over Zenoh on a bundled world.
+"""``zenstage demo``: the paper's controller, over Zenoh, on a bundled world.
 
-Starts ``zenstage serve worlds/s1.world`` as a subprocess, drives its Pioneer with the wander
-controller from ``client/examples`` over Zenoh, prints the outcome and writes the robot's
-trail over the world to ``demo-trail.png``. (The paper's immune-network controller replaces
-the wander controller once it exists.)
+Starts ``zenstage serve worlds/s1.world`` as a subprocess, runs the STL controller's Pioneer
+(idiotypic) with the evolved e-puck genome ``genomes/epuck-evolved.txt`` against it over Zenoh,
+prints the outcome, task time and collisions, writes the robot's trail over the world to
+``demo-trail.png`` and stops the server.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import time
 from pathlib import Path
 
 import numpy as np
 
-from ..client.examples.wander import Wander
-from ..proxies import PlayerClient, Position2dProxy, RangerProxy
+from ..client.stl import genome as genome_mod
+from ..client.stl import run as stl_run
+from ..client.stl.network import MODES
+from ..proxies import PlayerClient, PlayerError
 from ..server import world as world_mod
 from . import procs, render
 
-WORLDS = Path(__file__).resolve().parents[1] / "worlds"
+ROOT = Path(__file__).resolve().parents[1]
+WORLDS = ROOT / "worlds"
+GENOME = ROOT / "genomes" / "epuck-evolved.txt"
 
 
-def run(world: str, steps: int, seed: int, out: str) -> dict:
+class Trail:
+    """A ``--log`` sink that keeps each cycle's pose (the loop writes one JSON line a cycle)."""
+
+    def __init__(self) -> None:
+        self.poses: list[tuple[float, float, float]] = []
+
+    def write(self, line: str) -> None:
+        self.poses.append(tuple(json.loads(line)["pose"]))
+
+
+def run(
+    world: str, genome: str, mode: str, steps: int, seed: int, out: str, robot: str = "r0"
+) -> dict:
+    """Serve ``world`` in a subprocess, run the STL Pioneer against it, draw the trail."""
+    trail = Trail()
     with procs.server(world, "--seed", str(seed)) as (endpoint, _proc):
-        client = PlayerClient(connect=endpoint, robot="r0")
+        client = PlayerClient(connect=endpoint, robot=robot)
         try:
-            pp, sp = Position2dProxy(client), RangerProxy(client)
-            policy = Wander(seed)
-            trail = []
             t0 = time.perf_counter()
-            n = 0
-            while True:
-                client.Read()
-                trail.append((pp.GetXPos(), pp.GetYPos(), pp.GetYaw()))
-                if client.done or n >= steps:
-                    break
-                pp.SetSpeed(*policy(sp.GetRanges()))
-                n += 1
+            outcome = stl_run.run(
+                genome, "pioneer", mode, client=client, seed=seed, log=trail, max_cycles=steps
+            )
             wall = time.perf_counter() - t0
-            episode = client.episode
-            sim_time = client.time
         finally:
             client.close()
     w = world_mod.load(world, seed)
-    w.set_pose("r0", *trail[-1])  # draw the robot where it ended
-    picture(w, np.array(trail)[:, :2], out, f"wander in {w.name}: {episode['status']}")
-    return {
-        "world": world,
-        "steps": n,
-        "sim_time": sim_time,
-        "wall_s": wall,
-        "episode": episode,
-        "picture": out,
-    }
+    poses = np.array(trail.poses) if trail.poses else np.array([w.poses[0]])
+    w.set_pose(robot, *poses[-1])  # draw the robot where it ended
+    title = (
+        f"STL Pioneer ({mode}) in {w.name}: {outcome.status} at {outcome.task_time:.1f} s, "
+        f"{outcome.collisions} collisions"
+    )
+    picture(w, poses[:, :2], out, title)
+    return {"world": world, "outcome": outcome, "wall_s": wall, "picture": out}
 
 
 def picture(w: world_mod.World, trail: np.ndarray, out: str, title: str) -> None:
@@ -75,12 +82,23 @@ def picture(w: world_mod.World, trail: np.ndarray, out: str, title: str) -> None
 
 def main(args: argparse.Namespace) -> int:
     world = args.world or str(WORLDS / "s1.world")
-    res = run(world, args.steps, args.seed, args.output)
-    ep = res["episode"]
-    coll = sum(ep.get("collisions", {}).values())
+    genome = args.genome or str(GENOME)
+    if args.mode not in MODES:
+        print(f"zenstage demo: --mode must be one of {', '.join(MODES)}", flush=True)
+        return 2
+    try:
+        res = run(world, genome, args.mode, args.steps, args.seed, args.output)
+    except (genome_mod.GenomeError, procs.ServerStartError) as e:
+        print(f"zenstage demo: {e}")
+        return 2
+    except PlayerError as e:
+        print(f"zenstage demo: {e}")
+        return 1
+    o = res["outcome"]
     print(
-        f"demo: {Path(world).name}: {ep['status']} after {res['sim_time']:.1f} s sim time "
-        f"({res['steps']} steps in {res['wall_s']:.2f} s wall, over Zenoh), collisions {coll}"
+        f"demo: {Path(world).name}: {o.status} at {o.task_time:.1f} s sim time, "
+        f"{o.collisions} collisions ({o.platform} {o.robot}, {o.mode}, genome "
+        f"{Path(genome).name}, {o.cycles} cycles in {res['wall_s']:.1f} s wall, over Zenoh)"
     )
     print(f"demo: wrote {res['picture']}")
     return 0

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import json
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol, TextIO
@@ -36,6 +37,9 @@ from .antigens import OBSTACLE_RIGHT
 from .network import IDIOTYPIC, MODES, Network
 from .params import Params
 from .sensing import BlobInfo, Sensors
+
+#: A hook after block 8: (network, antibody i, antigen j, reward, the robot's generator).
+Learner = Callable[[Network, int, int, float, np.random.Generator], None]
 
 
 class Robot(Protocol):
@@ -67,6 +71,8 @@ class Outcome:
     seed: int
     controller_cpu_s: float = 0.0  # thread CPU time from each Read's return to the cycle's end
     antibody_use: list[int] = field(default_factory=list)  # cycles each antibody ran
+    #: the network as the run left it (final scores, behaviours after any replacement)
+    network: Network | None = field(default=None, repr=False, compare=False)
 
     def line(self) -> str:
         """The one line ``zenstage run stl`` prints."""
@@ -77,7 +83,8 @@ class Outcome:
         )
 
     def as_dict(self) -> dict:
-        return dict(self.__dict__)
+        """The outcome's figures (without the network), for JSON."""
+        return {k: v for k, v in self.__dict__.items() if k != "network"}
 
 
 def _log_line(
@@ -116,8 +123,13 @@ def run(
     seed: int = 0,
     log: TextIO | None = None,
     max_cycles: int = 0,
+    after_reinforce: Learner | None = None,
 ) -> Outcome:
-    """Run the 11 blocks until the episode ends (or ``max_cycles`` > 0 cycles have run)."""
+    """Run the 11 blocks until the episode ends (or ``max_cycles`` > 0 cycles have run).
+
+    ``after_reinforce(net, i, j, reward, rng)``, if given, runs after each block 8 with the
+    antibody i and antigen j just scored: the LTL phase replaces poor behaviours there.
+    """
     if mode not in MODES:
         raise ValueError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
     rng = np.random.default_rng(seed)  # the robot's one generator: every random choice
@@ -160,6 +172,8 @@ def run(
                 growth,
             )
             net.reinforce(p_i, p_j, r)  # 8
+            if after_reinforce is not None:
+                after_reinforce(net, p_i, p_j, r, rng)
         if idiotypic:
             adjusted = net.adjusted(j, rng)  # 9: S' from S, the winner's idiotope, c
             net.update_concentrations(adjusted)  # 10
@@ -190,4 +204,5 @@ def run(
         seed=seed,
         controller_cpu_s=max(cpu, 0.0),
         antibody_use=use,
+        network=net,
     )

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .antigens import N_ANTIGENS
-from .genome import Genome
+from .genome import Behaviour, Genome
 from .params import Idiotypic, Params
 
 RL = "rl"
@@ -114,7 +114,7 @@ class Network:
         self.link = [
             [sum([row[k] for k in cols]) for row in self.P] for cols in self.idiotope_columns
         ]
-        self.behaviours = [s.behaviours for s in genome.sets]
+        self.behaviours = [list(s.behaviours) for s in genome.sets]
         self.score_min = params.reinforcement.score_min
         self.score_max = params.reinforcement.score_max
         self.k: Idiotypic = params.idiotypic
@@ -128,7 +128,20 @@ class Network:
     # -- block 8 --------------------------------------------------------------------------
     def reinforce(self, i: int, j: int, reward: float) -> None:
         """Add ``reward`` to score_ij (clipped to the score range) and update P_ij."""
-        s = min(self.score_max, max(self.score_min, self.scores[i][j] + reward))
+        self._set_score(i, j, min(self.score_max, max(self.score_min, self.scores[i][j] + reward)))
+
+    def replace(self, i: int, j: int, behaviour: Behaviour) -> None:
+        """Antibody i's behaviour for antigen j becomes ``behaviour``, scored its own score.
+
+        The LTL's RL-assisted GA does this to a behaviour whose score has fallen too low; I
+        stays as built (the paper fixes it for the run).
+        """
+        if behaviour.antigen != j:
+            raise ValueError(f"a behaviour for antigen {behaviour.antigen} cannot match {j}")
+        self.behaviours[i][j] = behaviour
+        self._set_score(i, j, float(behaviour.score))
+
+    def _set_score(self, i: int, j: int, s: float) -> None:
         self.scores[i][j] = s
         row = self.P[i]
         row[j] = s * self.mu[i]

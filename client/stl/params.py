@@ -99,8 +99,22 @@ class Selection:
 
 
 @dataclass(frozen=True)
+class Ltl:
+    """The LTL phase's GA (tools/evolve.py): eq. (1)'s rho there, replacement, stopping."""
+
+    rho: float
+    initial_score: float
+    replace_below: float
+    unseen_penalty: float
+    elite: int
+    stall_generations: int
+    max_generations: int
+    time_limit_s: float
+
+
+@dataclass(frozen=True)
 class Params:
-    """Every constant of the STL controller, by section (see defaults.toml)."""
+    """Every constant of the STL controller and the LTL GA, by section (see defaults.toml)."""
 
     fitness: Fitness
     behaviour: Behaviour
@@ -111,6 +125,7 @@ class Params:
     reinforcement: Reinforcement
     idiotypic: Idiotypic
     selection: Selection
+    ltl: Ltl
 
     def replace(self, section: str, **values: Any) -> Params:
         """A copy with some values of one section changed (for tests and tools)."""
@@ -129,6 +144,7 @@ _SECTION_TYPES = {
     "reinforcement": Reinforcement,
     "idiotypic": Idiotypic,
     "selection": Selection,
+    "ltl": Ltl,
 }
 
 
@@ -181,6 +197,12 @@ _CHECKS: dict[str, tuple[str, Callable[[float], bool]]] = {
     "idiotypic.k3": ("a number in [0, 1)", lambda x: 0 <= x < 1),
     "idiotypic.c_min": ("a number > 0", _pos),
     "selection.tie_tolerance": ("a number >= 0", _nonneg),
+    "ltl.rho": ("a number >= 0", _nonneg),
+    "ltl.unseen_penalty": ("a number <= 0", lambda x: x <= 0),
+    "ltl.elite": ("an integer >= 0", _nonneg),
+    "ltl.stall_generations": ("an integer >= 1", lambda x: x >= 1),
+    "ltl.max_generations": ("an integer >= 1", lambda x: x >= 1),
+    "ltl.time_limit_s": ("a time > 0 (s)", _pos),
 }
 
 #: Relations between keys: (message, test, the key the error points at).
@@ -214,6 +236,16 @@ _RELATIONS: list[tuple[str, Callable[[dict[str, dict[str, Any]]], bool], str]] =
         "c_min must not exceed 1 (the starting concentration of every antibody)",
         lambda v: v["idiotypic"]["c_min"] <= 1.0,
         "idiotypic.c_min",
+    ),
+    (
+        "replace_below must lie in score_min..initial_score (a new behaviour starts there)",
+        lambda v: (
+            v["reinforcement"]["score_min"]
+            <= v["ltl"]["replace_below"]
+            <= v["ltl"]["initial_score"]
+            <= v["reinforcement"]["score_max"]
+        ),
+        "ltl.replace_below",
     ),
 ]
 

@@ -1,0 +1,242 @@
+"""The LTL phase: the GA's operators, a small real evolution, its repeatability and resume."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import ROOT, WORLDS, ZENSTAGE, run_cli
+
+from zenstage.client.stl import genome as genome_mod
+from zenstage.client.stl import params as params_mod
+from zenstage.client.stl.genome import Behaviour
+from zenstage.server import world as world_mod
+from zenstage.tools import evolve
+from zenstage.tools.route import Route
+
+TRAINING = str(WORLDS / "training.world")
+#: A short evaluation limit keeps the small evolutions of these tests to seconds.
+SHORT = "[ltl]\ntime_limit_s = 40.0\nmax_generations = 3\nstall_generations = 3\n"
+SMALL = ["--populations", "2", "--size", "4", "--mutation", "0.05", "--seed", "3"]
+
+
+@pytest.fixture
+def short_params(tmp_path: Path) -> str:
+    p = tmp_path / "short.toml"
+    p.write_text(SHORT)
+    return str(p)
+
+
+def _b(antigen: int, T: int, S: int, score: float = 50.0, **kw) -> Behaviour:
+    vals = {"F": 10, "A": 20, "D": 1, "Rf": 30, "Ra": 40, **kw}
+    return Behaviour(antigen=antigen, T=T, S=S, score=score, **vals)
+
+
+# -- operators -------------------------------------------------------------------------------
+def test_crossover_averages_when_types_agree_and_copies_otherwise():
+    a = evolve.Robot([_b(0, 2, 100, 40.0, F=10), _b(1, 3, 200)])
+    b = evolve.Robot([_b(0, 2, 301, 61.0, F=21, D=2), _b(1, 4, 900)])
+    for seed in range(20):
+        child = evolve.crossover(a, b, np.random.default_rng(seed))
+        # same T: S (100 + 301) / 2 = 200.5 -> 201, F (10 + 21) / 2 -> 16, score 50.5
+        assert (child[0].T, child[0].S, child[0].F, child[0].score) == (2, 201, 16, 50.5)
+        assert child[0].D in (1, 2)
+        # different T: one parent's behaviour whole
+        assert child[1] in (a.behaviours[1], b.behaviours[1])
+
+
+def test_mutation_rate_zero_keeps_and_rate_one_redraws_within_limits():
+    p = params_mod.defaults()
+    lim = evolve.limits(p)
+    rng = np.random.default_rng(0)
+    rows = [genome_mod.random_behaviour(j, rng, p) for j in range(8)]
+    assert evolve.mutate(rows, 0.0, rng, lim) == rows
+    changed = evolve.mutate(rows, 1.0, rng, lim)
+    assert [b.antigen for b in changed] == list(range(8))
+    assert [b.score for b in changed] == [b.score for b in rows]
+    for b in changed:
+        for g in evolve.GENES:
+            lo, hi = lim[g]
+            assert lo <= getattr(b, g) <= hi
+    assert changed != rows
+
+
+def test_roulette_follows_mu_and_never_draws_the_excluded_parent():
+    rng = np.random.default_rng(1)
+    mu = np.array([0.7, 0.2, 0.1])
+    draws = [evolve.roulette(mu, rng) for _ in range(4000)]
+    assert abs(draws.count(0) / 4000 - 0.7) < 0.03
+    assert all(evolve.roulette(mu, rng, exclude=0) != 0 for _ in range(500))
+
+
+def test_next_generation_keeps_the_elite_and_the_population_size():
+    p = params_mod.defaults()
+    rng = np.random.default_rng(2)
+    robots = []
+    for k in range(6):
+        r = evolve.random_robot(rng, p)
+        r.task_time, r.collisions, r.status = 100.0 + 50 * k, k, "goal"
+        robots.append(r)
+    nxt = evolve.next_generation(robots, p, 0.05, rng)
+    assert len(nxt) == 6
+    assert nxt[0] is robots[0]  # the fittest: least t + rho c
+    assert all(not r.evaluated for r in nxt[1:])
+
+
+def test_a_time_out_scores_the_limit_plus_the_route_it_did_not_cover():
+    r = evolve.Robot([], task_time=600.0, collisions=2, status="timeout", progress=0.75)
+    assert r.selection_time() == pytest.approx(600.0 * 1.25)
+    assert r.cost(1.0) == pytest.approx(752.0)
+    done = evolve.Robot([], task_time=599.0, collisions=0, status="goal", progress=1.0)
+    assert done.cost(1.0) < evolve.Robot([], 600.0, 0, "timeout", progress=0.99).cost(1.0)
+
+
+def test_route_measures_the_way_through_the_doors_not_the_straight_line():
+    w = world_mod.load(TRAINING, 0)
+    route = Route(w)
+    start = route.remaining(0.20, 0.22)
+    # R1 to the finish: east through d1, d2, north through d3, west through d4 and d5: the
+    # straight line is 0.55 m, the way round the U is several metres
+    assert 2.0 < start < 3.5
+    assert route.remaining(0.19, 0.75) == 0.0  # inside the finish zone
+    assert route.remaining(1.25, 0.75) < route.remaining(1.25, 0.30) < start
+
+
+def test_evaluation_is_a_pure_function_of_its_task(short_params):
+    p = params_mod.load(short_params)
+    rng = np.random.default_rng(4)
+    robot = evolve.random_robot(rng, p)
+    task = {
+        "key": [0, 0],
+        "world": TRAINING,
+        "params": short_params,
+        "seed": 17,
+        "behaviours": [evolve.behaviour_row(b) for b in robot.behaviours],
+    }
+    a, b = evolve.evaluate(dict(task)), evolve.evaluate(dict(task))
+    assert a == b
+    assert a["status"] == "timeout" and a["task_time"] == 40.0  # a time-out scores the limit
+    assert 0.0 <= a["progress"] < 1.0
+    assert len(a["behaviours"]) == 8
+
+
+# -- the command -----------------------------------------------------------------------------
+def _evolve(out: Path, params: str, *extra: str, timeout: float = 240):
+    return run_cli("evolve", *SMALL, "--params", params, "--out", str(out), *extra, timeout=timeout)
+
+
+def test_small_evolution_writes_a_genome_and_is_repeatable_from_its_seed(tmp_path, short_params):
+    one = tmp_path / "one.txt"
+    two = tmp_path / "two.txt"
+    r1 = _evolve(one, short_params, "--workers", "1")
+    assert r1.returncode == 0, r1.stderr
+    r2 = _evolve(two, short_params, "--workers", "2")
+    assert r2.returncode == 0, r2.stderr
+    text = one.read_text()
+    # same seed, different worker count: the same behaviours, scores and headers
+    body = [ln for ln in text.splitlines() if not ln.startswith("# command")]
+    assert body == [ln for ln in two.read_text().splitlines() if not ln.startswith("# command")]
+    g = genome_mod.read(one)
+    assert g.n == 2 and all(len(s.behaviours) == 8 for s in g.sets)
+    assert "# command: zenstage evolve --world" in text and "--seed 3" in text
+    assert "# zenstage 0.1.0" in text
+    assert (tmp_path / "one.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert not (tmp_path / "one.txt.checkpoint").exists()
+    assert "evolve: population 0: best t" in r1.stdout
+
+
+def test_interrupted_evolution_resumes_to_the_same_file(tmp_path, short_params):
+    whole = tmp_path / "whole.txt"
+    assert _evolve(whole, short_params, "--workers", "1").returncode == 0
+    cut = tmp_path / "cut.txt"
+    ckpt = tmp_path / "cut.txt.checkpoint"
+    cmd = [*ZENSTAGE, "evolve", *SMALL, "--params", short_params, "--out", str(cut)]
+    proc = subprocess.Popen(
+        [*cmd, "--workers", "1"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    deadline = time.monotonic() + 120
+    while not ckpt.exists() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert ckpt.exists(), "no checkpoint after the first generation"
+    os.kill(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == evolve.EXIT_INTERRUPTED, err
+    assert "interrupted; the same command resumes" in err and "Traceback" not in err
+    assert not cut.exists() and ckpt.exists()
+    r = subprocess.run([*cmd, "--workers", "2"], capture_output=True, text=True, timeout=240)
+    assert r.returncode == 0, r.stderr
+    assert "resuming from" in r.stderr
+    strip = lambda p: [ln for ln in p.read_text().splitlines() if not ln.startswith("# command")]  # noqa: E731
+    assert strip(cut) == strip(whole)
+
+
+def test_a_checkpoint_of_another_evolution_is_refused_in_one_line(tmp_path, short_params):
+    out = tmp_path / "g.txt"
+    ckpt = tmp_path / "g.txt.checkpoint"
+    s = evolve.Settings(TRAINING, 2, 4, 0.05, 99, short_params)
+    evolve.save_checkpoint(ckpt, s, evolve.initial_populations(s, params_mod.load(short_params)))
+    r = _evolve(out, short_params)
+    assert r.returncode == 2
+    assert r.stderr.count("\n") == 1 and "checkpoint of another evolution" in r.stderr
+    assert "seed 99 (now 3)" in r.stderr
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--world", "nowhere.world"], "nowhere.world: no such world file"),
+        (["--size", "1"], "--size must be >= 2"),
+        (["--mutation", "1.5"], "--mutation must be a probability"),
+        (["--workers", "0"], "--workers must be >= 1"),
+    ],
+)
+def test_bad_options_are_one_line(tmp_path, args, message):
+    r = run_cli("evolve", "--out", str(tmp_path / "x.txt"), *args, timeout=60)
+    assert r.returncode == 2
+    assert message in r.stderr and "Traceback" not in r.stderr
+
+
+def test_a_malformed_world_is_one_line_naming_the_file(tmp_path, write_world):
+    bad = write_world("include \"missing.inc\"\n", "bad.world")
+    r = run_cli("evolve", "--world", bad, "--out", str(tmp_path / "x.txt"), timeout=60)
+    assert r.returncode == 2 and "bad.world:1" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_dask_cluster_gives_the_same_genome(tmp_path, short_params):
+    distributed = pytest.importorskip("distributed")
+    local = tmp_path / "local.txt"
+    assert _evolve(local, short_params, "--workers", "1").returncode == 0
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+    ) as cluster:
+        out = tmp_path / "dask.txt"
+        r = _evolve(out, short_params, "--scheduler", cluster.scheduler_address)
+        assert r.returncode == 0, r.stderr
+        assert "on 2 workers" in r.stdout
+    strip = lambda p: [ln for ln in p.read_text().splitlines() if not ln.startswith("# command")]  # noqa: E731
+    assert strip(out) == strip(local)
+
+
+def test_unreachable_scheduler_is_one_line(tmp_path, short_params):
+    pytest.importorskip("distributed")
+    r = _evolve(tmp_path / "x.txt", short_params, "--scheduler", "tcp://127.0.0.1:9", timeout=90)
+    assert r.returncode == 2 and "cannot reach the scheduler" in r.stderr
+
+
+# -- the shipped genome ----------------------------------------------------------------------
+SHIPPED = ROOT / "genomes" / "epuck-evolved.txt"
+
+
+def test_shipped_genome_records_its_command_and_version():
+    text = SHIPPED.read_text()
+    assert "# command: zenstage evolve --world worlds/training.world --populations 5 --size 10" in text
+    assert "--mutation 0.05 --seed" in text
+    assert "# zenstage " in text
+    g = genome_mod.read(SHIPPED)
+    assert g.n == 5
+    assert (ROOT / "genomes" / "epuck-evolved.png").stat().st_size > 10_000

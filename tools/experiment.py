@@ -1,0 +1,350 @@
+"""``zenstage experiment``: the transfer paper's experiment (its sec. 4-5, Table 2, Fig. 3).
+
+    zenstage experiment [--worlds s1 s2 s3] [--runs 30] [--genome genomes/epuck-evolved.txt]
+                        [--out results/] [--platform pioneer|epuck] [--seed N] [--limit S]
+                        [--params FILE] [--workers K | --scheduler tcp://HOST:8786]
+
+For each world, ``--runs`` idiotypic and as many RL-only runs of the STL controller, each over
+Zenoh against a real ``zenstage serve`` process: every worker keeps one server (restarted only
+when its world changes) and resets it through the simulation interface before each run, with
+the run's pair seed. Run k of both modes shares that seed, so in S3, whose obstacles, block and
+start are re-placed on reset, both modes meet the same layout (paired data). A run that has not
+reached the goal by the limit (the world's quit_time, 900 s, or ``--limit``) fails.
+
+``OUT/runs.jsonl`` gets one line per run as it ends (flushed and fsynced); the same command
+after an interruption runs only what is missing. At the end ``tools/report.py`` writes
+``table2.md``/``.csv`` (ours beside the paper's), ``trails-<world>.png`` and ``boxplots.png``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import atexit
+import json
+import os
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..client.stl import genome as genome_mod
+from ..client.stl import params as params_mod
+from ..client.stl.network import IDIOTYPIC, RL
+from . import report, stats
+from .evolve import Executor, make_executor
+
+ROOT = Path(__file__).resolve().parents[1]
+WORLDS = ROOT / "worlds"
+GENOME = ROOT / "genomes" / "epuck-evolved.txt"
+RUNS_FILE = "runs.jsonl"
+MODES = (IDIOTYPIC, RL)
+#: Poses kept for the trail pictures: one every this many control cycles (0.1 s each).
+PATH_EVERY = 5
+PLATFORM_OF_WORLD = {"training": "epuck"}
+EXIT_USER_ERROR = 2
+EXIT_INTERRUPTED = 130
+
+
+class ExperimentError(ValueError):
+    """A bad option, genome, world or results file: one line for the user."""
+
+
+@dataclass(frozen=True)
+class Job:
+    world: str  # short name: s1, s2, s3, training
+    world_file: str
+    platform: str
+    mode: str
+    run: int
+    seed: int
+    genome: str
+    limit: float | None
+    params: str | None
+
+    @property
+    def key(self) -> tuple[str, str, str, int]:
+        return (self.world, self.platform, self.mode, self.run)
+
+
+def pair_seed(seed: int, world: str, run: int) -> int:
+    """The seed both modes of run ``run`` in ``world`` share (layout, noise, controller)."""
+    tag = int.from_bytes(world.encode()[:8].ljust(8, b"\0"), "little")
+    ss = np.random.SeedSequence([seed, tag, run])
+    return int(ss.generate_state(1, np.uint32)[0])
+
+
+def resolve_world(name: str) -> tuple[str, str]:
+    """(short name, file) for ``s1`` or a path to a .world file (bundled ones as worlds/...)."""
+    p = Path(name)
+    if p.suffix == ".world":
+        if not p.exists():
+            raise ExperimentError(f"{name}: no such world file")
+        return p.stem, _shown(p)
+    f = WORLDS / f"{name}.world"
+    if not f.exists():
+        known = ", ".join(sorted(q.stem for q in WORLDS.glob("*.world")))
+        raise ExperimentError(f"--worlds {name}: no bundled world of that name (known: {known})")
+    return name, _shown(f)
+
+
+def _shown(p: Path) -> str:
+    """A world file as the records keep it: relative to the project if it lies inside."""
+    try:
+        return str(p.resolve().relative_to(ROOT))
+    except ValueError:
+        return str(p.resolve())
+
+
+def world_path(shown: str) -> str:
+    """The file behind a record's world_file."""
+    p = Path(shown)
+    return str(p if p.is_absolute() else ROOT / p)
+
+
+def jobs_for(args: argparse.Namespace) -> list[Job]:
+    jobs = []
+    for name in args.worlds:
+        short, path = resolve_world(name)
+        for k in range(args.runs):
+            s = pair_seed(args.seed, short, k)
+            for mode in MODES:
+                jobs.append(
+                    Job(
+                        short, path, args.platform, mode, k, s, args.genome, args.limit, args.params
+                    )
+                )
+    return jobs
+
+
+# -- one run, in a worker process ----------------------------------------------------------
+_SERVER: dict[str, object] = {}
+
+
+def _server_for(world_file: str, limit: float | None) -> str:
+    """This worker's server for ``world_file`` (one at a time), started if need be."""
+    from . import procs
+
+    key = f"{world_file}|{limit}"
+    if _SERVER.get("key") == key and _SERVER["proc"].poll() is None:
+        return _SERVER["endpoint"]
+    _stop_server()
+    args = ["--stay", "--quiet"]
+    if limit is not None:
+        args += ["--quit-time", str(limit)]
+    cm = procs.server(world_file, *args)
+    endpoint, proc = cm.__enter__()
+    _SERVER.update(key=key, cm=cm, endpoint=endpoint, proc=proc)
+    return endpoint
+
+
+def _stop_server() -> None:
+    cm = _SERVER.pop("cm", None)
+    _SERVER.clear()
+    if cm is not None:
+        cm.__exit__(None, None, None)
+
+
+atexit.register(_stop_server)
+
+
+class _Path:
+    """A ``--log`` sink of the STL loop keeping every PATH_EVERY-th pose (m, m, rad)."""
+
+    def __init__(self) -> None:
+        self.poses: list[list[float]] = []
+        self.n = 0
+
+    def write(self, line: str) -> None:
+        if self.n % PATH_EVERY == 0:
+            self.poses.append([round(v, 3) for v in json.loads(line)["pose"]])
+        self.n += 1
+
+
+def run_job(job: dict) -> dict:
+    """One run over Zenoh: reset this worker's server to the pair seed, run the STL loop."""
+    from ..client.stl import run as stl_run
+    from ..proxies import PlayerClient, SimulationProxy
+
+    endpoint = _server_for(world_path(job["world_file"]), job["limit"])
+    path = _Path()
+    t0 = time.perf_counter()
+    client = PlayerClient(connect=endpoint, robot="r0", timeout=10.0)
+    try:
+        SimulationProxy(client).Reset(job["seed"])
+        out = stl_run.run(
+            job["genome"],
+            job["platform"],
+            job["mode"],
+            client=client,
+            seed=job["seed"],
+            params=job["params"],
+            log=path,
+        )
+    finally:
+        client.close()
+    limit = job["limit"]
+    return {
+        "world": job["world"],
+        "world_file": job["world_file"],
+        "platform": job["platform"],
+        "mode": job["mode"],
+        "run": job["run"],
+        "seed": job["seed"],
+        "t": round(out.task_time if out.status == "goal" else (limit or out.task_time), 3),
+        "c": out.collisions,
+        "outcome": out.status,
+        "limit": limit if limit is not None else out.task_time,
+        "robot": out.robot,
+        "genome": job["genome"],
+        "cycles": out.cycles,
+        "switches": out.switches,
+        "wall_s": round(time.perf_counter() - t0, 3),
+        "path": path.poses,
+    }
+
+
+# -- the driver -----------------------------------------------------------------------------
+def read_done(path: Path) -> list[dict]:
+    """The runs already in ``runs.jsonl`` (a torn last line from a crash is dropped)."""
+    if not path.exists():
+        return []
+    out = []
+    lines = path.read_text(encoding="utf-8").splitlines()
+    for n, line in enumerate(lines, 1):
+        if not line.strip():
+            continue
+        try:
+            out.append(json.loads(line))
+        except json.JSONDecodeError:
+            if n == len(lines):  # interrupted mid-write: that run is simply run again
+                break
+            raise ExperimentError(f"{path}:{n}: not a JSON run record") from None
+    return out
+
+
+def _key(rec: dict) -> tuple[str, str, str, int]:
+    return (rec["world"], rec["platform"], rec["mode"], int(rec["run"]))
+
+
+def missing(jobs: list[Job], done: list[dict], runs_path: Path) -> list[Job]:
+    """The jobs not yet in ``done``; a record of another experiment is an error."""
+    have = {_key(r): r for r in done}
+    todo = []
+    for j in jobs:
+        rec = have.get(j.key)
+        if rec is None:
+            todo.append(j)
+            continue
+        if int(rec["seed"]) != j.seed or rec.get("genome") != j.genome:
+            raise ExperimentError(
+                f"{runs_path}: run {j.world} {j.mode} {j.run} was made with seed {rec['seed']} "
+                f"and genome {rec.get('genome')}, not {j.seed} and {j.genome}; use another --out"
+            )
+    return todo
+
+
+def append(fh, rec: dict) -> None:
+    fh.write(json.dumps(rec, separators=(",", ":")) + "\n")
+    fh.flush()
+    os.fsync(fh.fileno())
+
+
+def run_all(todo: list[Job], executor: Executor, runs_path: Path, progress=None) -> list[dict]:
+    """Run ``todo``, appending each record to ``runs_path`` the moment it ends."""
+    new = []
+    with open(runs_path, "a", encoding="utf-8") as fh:
+        for rec in executor.imap(run_job, [j.__dict__ for j in todo]):
+            append(fh, rec)
+            new.append(rec)
+            if progress is not None:
+                progress(rec)
+    return new
+
+
+def check(args: argparse.Namespace) -> None:
+    if args.runs < 1:
+        raise ExperimentError(f"--runs must be >= 1, got {args.runs}")
+    if args.limit is not None and not args.limit > 0:
+        raise ExperimentError(f"--limit must be > 0 s, got {args.limit}")
+    if args.workers is not None and args.workers < 1:
+        raise ExperimentError(f"--workers must be >= 1, got {args.workers}")
+    p = params_mod.load(args.params)
+    genome_mod.read(args.genome, p)
+
+
+def main(args: argparse.Namespace) -> int:
+    """The ``zenstage experiment`` entry (arguments from tools/cli.py)."""
+    out = Path(args.out)
+    args.genome = args.genome or str(GENOME)
+    if args.platform is None:
+        names = {Path(w).stem for w in args.worlds}
+        args.platform = "epuck" if names and names <= set(PLATFORM_OF_WORLD) else "pioneer"
+    try:
+        check(args)
+        jobs = jobs_for(args)
+        out.mkdir(parents=True, exist_ok=True)
+        runs_path = out / RUNS_FILE
+        done = read_done(runs_path)
+        todo = missing(jobs, done, runs_path)
+        executor = make_executor(args.workers, args.scheduler) if todo else Executor()
+    except (ExperimentError, genome_mod.GenomeError, params_mod.ParamsError) as e:
+        print(f"zenstage experiment: {e}", file=sys.stderr)
+        return EXIT_USER_ERROR
+    except OSError as e:
+        print(f"zenstage experiment: {out}: {e.strerror or e}", file=sys.stderr)
+        return EXIT_USER_ERROR
+    if done:
+        print(
+            f"zenstage experiment: {len(jobs) - len(todo)} of {len(jobs)} runs already in "
+            f"{runs_path}; running the other {len(todo)}",
+            file=sys.stderr,
+        )
+    from tqdm import tqdm
+
+    bar = tqdm(total=len(todo), unit="run", file=sys.stderr, dynamic_ncols=True, mininterval=0.5)
+
+    def progress(rec: dict) -> None:
+        bar.update(1)
+        bar.set_postfix_str(
+            f"{rec['world']} {rec['mode']} #{rec['run']}: {rec['outcome']} {rec['t']:.0f} s",
+            refresh=False,
+        )
+
+    t0 = time.perf_counter()
+    try:
+        run_all(todo, executor, runs_path, progress)
+    except KeyboardInterrupt:
+        bar.close()
+        print(
+            f"zenstage experiment: interrupted; {runs_path} keeps every finished run and the "
+            "same command runs the rest",
+            file=sys.stderr,
+        )
+        return EXIT_INTERRUPTED
+    except Exception as e:  # a dead server or worker: one line, the finished runs are kept
+        bar.close()
+        print(f"zenstage experiment: a run failed: {e}", file=sys.stderr)
+        return 1
+    finally:
+        executor.close()
+    bar.close()
+    wall = time.perf_counter() - t0
+    wanted = {j.key for j in jobs}
+    records = [r for r in read_done(runs_path) if _key(r) in wanted]
+    files = {r["world"]: world_path(r["world_file"]) for r in records}
+    written = report.write_report(records, files, out)
+    for name in dict.fromkeys(r["world"] for r in records):
+        s = stats.world_summary(records, name)
+        parts = [
+            f"{m} t {s[m]['t']:.0f} s c {s[m]['c']:.1f} phi {s[m]['phi']:.0f} "
+            f"G{s[m]['G']:.0f} B{s[m]['B']:.0f} F{s[m]['F']:.0f}"
+            for m in MODES
+        ]
+        print(f"experiment: {name}: " + " | ".join(parts) + f" | p(t) {s['p']['t']:.3g}")
+    print(
+        f"experiment: {len(todo)} runs in {wall:.1f} s on {executor.workers} workers; wrote "
+        + ", ".join(str(p) for p in [runs_path, *written])
+    )
+    return 0
