@@ -1,0 +1,113 @@
+"""The transfer experiment end to end: real servers, Zenoh, runs.jsonl, the report, resume."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+from conftest import ROOT, ZENSTAGE, run_cli
+
+from zenstage.tools import experiment
+
+PIONEER = str(ROOT / "tests" / "data" / "stl" / "pioneer-s1.genome")
+EPUCK = str(ROOT / "tests" / "data" / "stl" / "epuck-training.genome")
+TINY = ["--runs", "2", "--limit", "15", "--seed", "5"]
+
+
+def _records(out: Path) -> list[dict]:
+    return [json.loads(x) for x in (out / "runs.jsonl").read_text().splitlines() if x.strip()]
+
+
+def test_tiny_experiment_writes_every_output(tmp_path):
+    out = tmp_path / "res"
+    r = run_cli(
+        "experiment", "--worlds", "s1", "s3", *TINY, "--genome", PIONEER, "--out", str(out),
+        "--workers", "2", timeout=300,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    recs = _records(out)
+    assert len(recs) == 2 * 2 * 2  # worlds x runs x modes
+    keys = {(x["world"], x["mode"], x["run"]) for x in recs}
+    assert len(keys) == 8
+    for x in recs:
+        assert x["platform"] == "pioneer" and x["limit"] == 15.0
+        assert x["outcome"] in ("goal", "timeout") and x["t"] <= 15.0
+        assert len(x["path"]) >= 2 and len(x["path"][0]) == 3
+        assert x["world_file"] == f"worlds/{x['world']}.world"
+    # both modes of a pair share the seed; in S3 the seed re-places the layout
+    for w in ("s1", "s3"):
+        for k in range(2):
+            a = [x for x in recs if x["world"] == w and x["run"] == k]
+            assert len({x["seed"] for x in a}) == 1
+    assert {x["seed"] for x in recs if x["world"] == "s3"} != {
+        x["seed"] for x in recs if x["world"] == "s1"
+    }
+    for name in ("table2.md", "table2.csv", "boxplots.png", "trails-s1.png", "trails-s3.png"):
+        assert (out / name).stat().st_size > 500, name
+    md = (out / "table2.md").read_text()
+    assert "S1" in md and "S3" in md and "176" in md  # ours beside the paper's
+    assert "experiment: s1: idiotypic t" in r.stdout
+
+
+def test_interrupted_experiment_resumes_without_repeating_a_run(tmp_path):
+    out = tmp_path / "res"
+    cmd = [*ZENSTAGE, "experiment", "--worlds", "s1", *TINY, "--genome", PIONEER]
+    cmd += ["--out", str(out), "--workers", "1"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    runs = out / "runs.jsonl"
+    deadline = time.monotonic() + 120
+    while proc.poll() is None and time.monotonic() < deadline:
+        if runs.exists() and runs.read_text().count("\n") >= 1:
+            break
+        time.sleep(0.05)
+    os.kill(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == experiment.EXIT_INTERRUPTED, err
+    assert "interrupted" in err and "Traceback" not in err
+    first = _records(out)
+    assert 1 <= len(first) < 4
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert f"{len(first)} of 4 runs already in" in r.stderr
+    recs = _records(out)
+    assert len(recs) == 4 and recs[: len(first)] == first
+    assert len({(x["mode"], x["run"]) for x in recs}) == 4  # none repeated
+    # once complete, the same command runs nothing and rewrites the report
+    again = run_cli(*cmd[3:], timeout=120)
+    assert again.returncode == 0 and "4 of 4 runs already in" in again.stderr
+    assert len(_records(out)) == 4
+
+
+def test_epuck_protocol_in_the_training_world(tmp_path):
+    out = tmp_path / "ep"
+    r = run_cli(
+        "experiment", "--worlds", "training", "--runs", "1", "--limit", "10",
+        "--genome", EPUCK, "--out", str(out), "--workers", "1", timeout=180,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    recs = _records(out)
+    assert {x["platform"] for x in recs} == {"epuck"} and len(recs) == 2
+    assert (out / "trails-training.png").exists()
+
+
+def test_results_of_another_experiment_are_refused(tmp_path):
+    out = tmp_path / "res"
+    out.mkdir()
+    rec = {"world": "s1", "platform": "pioneer", "mode": "idiotypic", "run": 0, "seed": 1}
+    (out / "runs.jsonl").write_text(json.dumps({**rec, "genome": PIONEER}) + "\n")
+    r = run_cli("experiment", "--worlds", "s1", *TINY, "--genome", PIONEER, "--out", str(out))
+    assert r.returncode == 2 and "use another --out" in r.stderr
+    assert r.stderr.count("\n") == 1
+
+
+def test_bad_options_are_one_line(tmp_path):
+    r = run_cli("experiment", "--worlds", "s9", "--genome", PIONEER, "--out", str(tmp_path))
+    assert r.returncode == 2 and "no bundled world of that name" in r.stderr
+    r = run_cli("experiment", "--genome", str(tmp_path / "none.txt"), "--out", str(tmp_path))
+    assert r.returncode == 2 and "none.txt: no such file" in r.stderr
+    r = run_cli("experiment", "--runs", "0", "--genome", PIONEER, "--out", str(tmp_path))
+    assert r.returncode == 2 and "--runs must be >= 1" in r.stderr
