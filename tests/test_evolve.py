@@ -178,7 +178,8 @@ def test_interrupted_evolution_resumes_to_the_same_file(tmp_path, short_params):
 def test_a_checkpoint_of_another_evolution_is_refused_in_one_line(tmp_path, short_params):
     out = tmp_path / "g.txt"
     ckpt = tmp_path / "g.txt.checkpoint"
-    s = evolve.Settings(TRAINING, 2, 4, 0.05, 99, short_params)
+    world = evolve.resolve_world("worlds/training.world")
+    s = evolve.Settings(world, 2, 4, 0.05, 99, short_params)
     evolve.save_checkpoint(ckpt, s, evolve.initial_populations(s, params_mod.load(short_params)))
     r = _evolve(out, short_params)
     assert r.returncode == 2

@@ -790,12 +790,13 @@ def main(args: argparse.Namespace) -> int:
         out = Path(args.out)
         if not out.parent.exists():
             raise EvolveError(f"--out {out}: no such directory {out.parent}")
+        ckpt = checkpoint_path(out)
+        resumed = load_checkpoint(ckpt, s) is not None  # refuse another evolution's now
         executor = make_executor(args.workers, args.scheduler)
     except (EvolveError, params_mod.ParamsError) as e:
         print(f"zenstage evolve: {e}", file=sys.stderr)
         return EXIT_USER_ERROR
-    ckpt = checkpoint_path(out)
-    if ckpt.exists():
+    if resumed:
         print(f"zenstage evolve: resuming from {ckpt}", file=sys.stderr)
     bar = _bar(s, p)
     try:
