@@ -270,12 +270,26 @@ def _run_stl(steps: int) -> dict:
     return bench_stl()
 
 
+def _run_evolve(steps: int) -> dict:
+    from .runbench import bench_evolve
+
+    return bench_evolve(steps)
+
+
+def _run_experiment(steps: int) -> dict:
+    from .runbench import bench_experiment
+
+    return bench_experiment(steps)
+
+
 #: benchmark name -> (run(steps) -> figures, print figures for a person)
 BENCHMARKS = {
     "step": (bench_step, _print_step),
     "sensors": (bench_sensors, _print_sensors),
     "loop": (_run_loop, _print_fields),
     "stl": (_run_stl, _print_fields),
+    "evolve": (_run_evolve, _print_fields),
+    "experiment": (_run_experiment, _print_fields),
 }
 
 

@@ -271,7 +271,11 @@ def build_parser() -> argparse.ArgumentParser:
     x.set_defaults(func=cmd_experiment)
 
     b = sub.add_parser("bench", help="benchmarks (print figures and ratios)")
-    b.add_argument("what", choices=["step", "sensors", "loop", "stl"], help="what to measure")
+    b.add_argument(
+        "what",
+        choices=["step", "sensors", "loop", "stl", "evolve", "experiment"],
+        help="what to measure",
+    )
     b.add_argument("--json", action="store_true", help="print one JSON object")
     b.add_argument("--steps", type=int, default=0, help="steps per case (0: automatic)")
     b.set_defaults(func=cmd_bench)

@@ -140,6 +140,24 @@ class CameraArray:
             self.images.append(self._paint(m, bg, ri[lo:hi], si[lo:hi], t[lo:hi], seg))
             first_ray += m.width
 
+    def _visible(self, ri, si, t, seg):
+        """Drop hits that the nearest hit of their column hides whole (exact, and cheap).
+
+        A farther hit whose height range lies inside the nearest one's projects inside its
+        rows, provided the nearest spans the camera's own height: then it paints nothing.
+        """
+        first = np.ones(len(ri), dtype=bool)
+        first[1:] = ri[1:] != ri[:-1]
+        if first.all():
+            return ri, si, t
+        start = np.maximum.accumulate(np.where(first, np.arange(len(ri)), 0))
+        near = si[start]
+        zc = self.z[ri]
+        lo, hi = seg.zmin[near], seg.zmax[near]
+        hidden = ~first & (lo <= seg.zmin[si]) & (hi >= seg.zmax[si]) & (lo <= zc) & (zc <= hi)
+        keep = ~hidden
+        return ri[keep], si[keep], t[keep]
+
     def _paint(self, m: CameraModel, background: np.ndarray, ri, si, t, seg) -> np.ndarray:
         """One camera's image from its hits (sorted by column, then distance).
 
@@ -151,6 +169,7 @@ class CameraArray:
         ri, si, t = ri[keep], si[keep], t[keep]
         if len(ri) == 0:
             return img
+        ri, si, t = self._visible(ri, si, t, seg)
         h = m.height
         depth = np.maximum(t * np.cos(self.offset[ri]), 1e-6)
         fv = (h / 2.0) / math.tan(m.vfov / 2.0)
