@@ -1,15 +1,22 @@
-"""The README's main job: a real server and a controller over Zenoh, an outcome and a picture."""
+"""The README's main job: a real server, the STL Pioneer over Zenoh, an outcome and a picture."""
 
 from __future__ import annotations
 
 from conftest import run_cli
 
 
-def test_demo_runs_server_and_controller_and_writes_picture(tmp_path):
+def test_demo_runs_server_and_stl_pioneer_and_writes_picture(tmp_path):
     out = tmp_path / "trail.png"
     r = run_cli("demo", "--steps", "40", "-o", str(out), timeout=120)
     assert r.returncode == 0, r.stderr
     first = r.stdout.splitlines()[0]
-    assert first.startswith("demo: s1.world: running after 4.0 s sim time (40 steps")
+    assert first.startswith("demo: s1.world: stopped at 4.0 s sim time, ")
+    assert "(pioneer r0, idiotypic, genome epuck-evolved.txt, 40 cycles" in first
     assert "over Zenoh" in first and "collisions" in first
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_demo_with_a_missing_genome_is_one_line(tmp_path):
+    r = run_cli("demo", "--genome", str(tmp_path / "none.txt"), "-o", str(tmp_path / "x.png"))
+    assert r.returncode == 2
+    assert r.stdout.strip().endswith("none.txt: no such file") and "Traceback" not in r.stderr

@@ -11,7 +11,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import ROOT, WORLDS, ZENSTAGE, run_cli
-
 from zenstage.client.stl import genome as genome_mod
 from zenstage.client.stl import params as params_mod
 from zenstage.client.stl.genome import Behaviour
@@ -203,7 +202,7 @@ def test_bad_options_are_one_line(tmp_path, args, message):
 
 
 def test_a_malformed_world_is_one_line_naming_the_file(tmp_path, write_world):
-    bad = write_world("include \"missing.inc\"\n", "bad.world")
+    bad = write_world('include "missing.inc"\n', "bad.world")
     r = run_cli("evolve", "--world", bad, "--out", str(tmp_path / "x.txt"), timeout=60)
     assert r.returncode == 2 and "bad.world:1" in r.stderr and "Traceback" not in r.stderr
 
@@ -235,9 +234,27 @@ SHIPPED = ROOT / "genomes" / "epuck-evolved.txt"
 
 def test_shipped_genome_records_its_command_and_version():
     text = SHIPPED.read_text()
-    assert "# command: zenstage evolve --world worlds/training.world --populations 5 --size 10" in text
+    assert (
+        "# command: zenstage evolve --world worlds/training.world --populations 5 --size 10" in text
+    )
     assert "--mutation 0.05 --seed" in text
     assert "# zenstage " in text
     g = genome_mod.read(SHIPPED)
     assert g.n == 5
     assert (ROOT / "genomes" / "epuck-evolved.png").stat().st_size > 10_000
+
+
+def test_network_replace_updates_p_and_the_idiotope_links():
+    from zenstage.client.stl.network import Network
+
+    p = params_mod.defaults()
+    g = genome_mod.random_genome(np.random.default_rng(8), 3, p)
+    net = Network(g, p)
+    new = _b(4, 3, 700, score=90.0)
+    net.replace(1, 4, new)
+    assert net.behaviours[1][4] == new and net.scores[1][4] == 90.0
+    assert net.P[1][4] == pytest.approx(90.0 * net.mu[1])
+    fresh = [[sum(row[k] for k in cols) for row in net.P] for cols in net.idiotope_columns]
+    assert net.link == pytest.approx(fresh)
+    with pytest.raises(ValueError):
+        net.replace(0, 2, new)  # a behaviour for antigen 4 cannot match antigen 2

@@ -10,7 +10,6 @@ import time
 from pathlib import Path
 
 from conftest import ROOT, ZENSTAGE, run_cli
-
 from zenstage.tools import experiment
 
 PIONEER = str(ROOT / "tests" / "data" / "stl" / "pioneer-s1.genome")

@@ -63,6 +63,8 @@ WORLDS = Path(__file__).resolve().parents[1] / "worlds"
 DEFAULT_WORLD = WORLDS / "training.world"
 CHECKPOINT_SUFFIX = ".checkpoint"
 CHECKPOINT_VERSION = 1
+#: Less than this (m) nearer the goal is not progress (a robot turning on the spot jitters).
+PROGRESS_STEP_M = 0.02
 #: Fitness as plotted and shown: FITNESS_SCALE_S / (t + rho c), so a 100 s clean run scores 10.
 FITNESS_SCALE_S = 1000.0
 #: The attributes a mutation may redraw (all but the antigen and the score).
@@ -250,16 +252,24 @@ def _world_and_params(world: str, params: str | None):
     return _CACHE[key]
 
 
-def _traced(base: type, world: Any, route: Route, slot: int) -> Any:
-    """``base`` (a platform class) that notes the robot's least distance to the goal."""
+def _traced(base: type, world: Any, route: Route, slot: int, stuck_s: float) -> Any:
+    """``base`` (a platform class) that notes the robot's least distance to the goal, and
+    ends the run early (as a time-out) once that has not shrunk for ``stuck_s`` seconds."""
 
     class Traced(base):
         nearest = math.inf
+        since = 0.0  # sim time of the last progress
+        stuck = False
 
         def ReadSensors(self):
             s = super().ReadSensors()
             x, y = world.poses[slot, :2]
-            self.nearest = min(self.nearest, route.remaining(float(x), float(y)))
+            d = route.remaining(float(x), float(y))
+            if d < self.nearest - PROGRESS_STEP_M:
+                self.nearest, self.since = d, s.time
+            elif stuck_s > 0 and s.time - self.since > stuck_s and not s.done:
+                self.stuck = True
+                return s._replace(done=True)
             return s
 
     return Traced
@@ -299,23 +309,24 @@ def evaluate(task: dict) -> dict:
     start = route.remaining(*map(float, w.poses[slot, :2]))
     client = PlayerClient(transport=InProcessTransport(w), robot=name)
     try:
-        bot = _traced(EpuckRobot, w, route, slot)(client, p)
+        bot = _traced(EpuckRobot, w, route, slot, p.ltl.stuck_s)(client, p)
         out = loop.run(bot, g, p, RL, int(task["seed"]), after_reinforce=replace_poor)
     finally:
         client.close()
-    progress = 1.0 if out.status == "goal" else max(0.0, 1.0 - bot.nearest / start)
+    progress = 1.0 if out.status == "goal" else max(0.0, 1.0 - min(bot.nearest, start) / start)
     net = out.network
     final = [
         Behaviour(**{**{f: getattr(b, f) for f in FIELDS}, "score": round(net.scores[0][j], 3)})
         for j, b in enumerate(net.behaviours[0])
     ]
     t = out.task_time if out.status == "goal" else limit
+    status = "stuck" if bot.stuck else out.status
     return {
         "key": task["key"],
         "behaviours": [behaviour_row(b) for b in final],
         "task_time": round(float(t), 3),
         "collisions": int(out.collisions),
-        "status": out.status,
+        "status": status,
         "replacements": replaced[0],
         "progress": round(progress, 4),
     }

@@ -110,6 +110,7 @@ class Ltl:
     stall_generations: int
     max_generations: int
     time_limit_s: float
+    stuck_s: float
 
 
 @dataclass(frozen=True)
@@ -203,6 +204,7 @@ _CHECKS: dict[str, tuple[str, Callable[[float], bool]]] = {
     "ltl.stall_generations": ("an integer >= 1", lambda x: x >= 1),
     "ltl.max_generations": ("an integer >= 1", lambda x: x >= 1),
     "ltl.time_limit_s": ("a time > 0 (s)", _pos),
+    "ltl.stuck_s": ("a time >= 0 (s)", _nonneg),
 }
 
 #: Relations between keys: (message, test, the key the error points at).
