@@ -21,6 +21,7 @@ PAPER = {
     "pioneer.epuck_wheel_radius_m": 0.0205,
     "pioneer.epuck_axle_m": 0.052,
     "pioneer.zeta": 1.575,
+    "ltl.rho": 1.0,
 }
 
 
