@@ -258,3 +258,27 @@ def test_network_replace_updates_p_and_the_idiotope_links():
     assert net.link == pytest.approx(fresh)
     with pytest.raises(ValueError):
         net.replace(0, 2, new)  # a behaviour for antigen 4 cannot match antigen 2
+
+
+def _training_runs(genome: Path, seeds: range, mode: str = "idiotypic") -> list:
+    from zenstage.client.stl import run as stl_run
+    from zenstage.proxies import PlayerClient
+    from zenstage.server.inprocess import InProcessTransport
+
+    w = world_mod.load(TRAINING, 0)
+    outs = []
+    for seed in seeds:
+        w.reset(seed)
+        client = PlayerClient(transport=InProcessTransport(w), robot="r0")
+        try:
+            outs.append(stl_run.run(genome, "epuck", mode, client=client, seed=seed))
+        finally:
+            client.close()
+    return outs
+
+
+def test_shipped_genome_finishes_the_training_world_in_18_of_20_idiotypic_runs():
+    outs = _training_runs(SHIPPED, range(1, 21))
+    goals = [o for o in outs if o.status == "goal"]
+    times = sorted(round(o.task_time) for o in goals)
+    assert len(goals) >= 18, f"{len(goals)}/20 reached the goal (times {times})"

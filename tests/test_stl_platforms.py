@@ -99,7 +99,7 @@ def test_epuck_in_training_reads_ir_and_finds_m1_with_weblobs():
     bot.InitializeRobot()
     s = bot.ReadSensors()
     assert len(s.raw) == 8 and s.proximity.level == LEVEL_NONE
-    SimulationProxy(c).SetPose2d("r0", 0.25, 0.31, 0.0)  # facing m1 (0.488, 0.31)
+    SimulationProxy(c).SetPose2d("r0", 0.25, 0.42, 0.0)  # facing m1 (0.488, 0.42)
     bot.Execute(0, 0)
     bot.ReadSensors()
     blob = bot.GetBlobInfo()

@@ -692,18 +692,21 @@ def plot(res: Result, path: Path, title: str) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, ax = plt.subplots(figsize=(8, 4.5))
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for q in res.populations:
         c = colours[q.index % len(colours)]
         g = [h["generation"] for h in q.history]
         ax.plot(g, [h["best"] for h in q.history], "-o", color=c, ms=3, label=f"pop {q.index} best")
-        ax.plot(g, [h["mean"] for h in q.history], "--", color=c, alpha=0.7)
+        ax.plot(
+            g, [h["mean"] for h in q.history], "--", color=c, alpha=0.7, label=f"pop {q.index} mean"
+        )
+    ax.set_yscale("log")
     ax.set_xlabel("generation")
-    ax.set_ylabel(f"fitness {FITNESS_SCALE_S:g} / (t + rho c)   (solid best, dashed mean)")
-    ax.set_title(title, fontsize=9)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, ncol=2)
+    ax.set_ylabel(f"fitness {FITNESS_SCALE_S:g} s / (t + ρc)")
+    ax.set_title(title, fontsize=8, wrap=True)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7, ncol=2, loc="upper left")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -828,7 +831,7 @@ def main(args: argparse.Namespace) -> int:
     bar.close()
     genome_mod.write(out, res.sets, header(s, out, res, p))
     png = out.with_suffix(".png")
-    plot(res, png, f"{command_line(s, out)}")
+    plot(res, png, "best (solid) and mean (dashed) fitness per generation\n" + command_line(s, out))
     ckpt.unlink(missing_ok=True)
     for q, st in zip(res.populations, res.sets, strict=True):
         print(
