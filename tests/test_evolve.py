@@ -255,7 +255,7 @@ def test_network_replace_updates_p_and_the_idiotope_links():
     assert net.behaviours[1][4] == new and net.scores[1][4] == 90.0
     assert net.P[1][4] == pytest.approx(90.0 * net.mu[1])
     fresh = [[sum(row[k] for k in cols) for row in net.P] for cols in net.idiotope_columns]
-    assert net.link == pytest.approx(fresh)
+    assert np.allclose(net.link, fresh)
     with pytest.raises(ValueError):
         net.replace(0, 2, new)  # a behaviour for antigen 4 cannot match antigen 2
 

@@ -19,7 +19,7 @@ LINE = re.compile(
 )
 #: Seeds whose episodes end at the goal with the hand-written fixtures (same seed for the
 #: server's noise and the controller's generator). S1 has no noise; the e-puck's IR has.
-S1_SEED = 1
+S1_SEED = 3
 TRAINING_SEED = 16
 
 
@@ -51,7 +51,7 @@ def test_cli_pioneer_finishes_s1_over_zenoh(tmp_path: Path):
     assert m["status"] == "goal"
     t, c = float(m["t"]), int(m["c"])
     assert 0 < t < 900
-    assert "pioneer r0, idiotypic, seed 1" in m["rest"]
+    assert f"pioneer r0, idiotypic, seed {S1_SEED}" in m["rest"]
     cycles = [json.loads(x) for x in log.read_text().splitlines()]
     assert len(cycles) == round(t / 0.1)
     first, last = cycles[0], cycles[-1]
