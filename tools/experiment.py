@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import atexit
 import json
+import multiprocessing.util
 import os
 import sys
 import time
@@ -146,7 +147,10 @@ def _stop_server() -> None:
         cm.__exit__(None, None, None)
 
 
+# A pool worker leaves through os._exit, which skips atexit but runs multiprocessing's own
+# finalizers: register with both, so no server outlives its worker.
 atexit.register(_stop_server)
+multiprocessing.util.Finalize(None, _stop_server, exitpriority=10)
 
 
 class _Path:
