@@ -335,11 +335,10 @@ def main(args: argparse.Namespace) -> int:
         executor.close()
     bar.close()
     wall = time.perf_counter() - t0
-    wanted = {j.key for j in jobs}
-    records = [r for r in read_done(runs_path) if _key(r) in wanted]
+    records = read_done(runs_path)  # the report covers every run in OUT, this command's and others'
     files = {r["world"]: world_path(r["world_file"]) for r in records}
     written = report.write_report(records, files, out)
-    for name in dict.fromkeys(r["world"] for r in records):
+    for name in dict.fromkeys(j.world for j in jobs):
         s = stats.world_summary(records, name)
         parts = [
             f"{m} t {s[m]['t']:.0f} s c {s[m]['c']:.1f} phi {s[m]['phi']:.0f} "
