@@ -9,6 +9,7 @@ import subprocess
 import time
 from pathlib import Path
 
+import pytest
 from conftest import ROOT, ZENSTAGE, run_cli
 from zenstage.tools import experiment
 
@@ -110,3 +111,28 @@ def test_bad_options_are_one_line(tmp_path):
     assert r.returncode == 2 and "none.txt: no such file" in r.stderr
     r = run_cli("experiment", "--runs", "0", "--genome", PIONEER, "--out", str(tmp_path))
     assert r.returncode == 2 and "--runs must be >= 1" in r.stderr
+
+
+def test_dask_cluster_runs_the_experiment_and_leaves_no_server(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    out = tmp_path / "dask"
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+    ) as cluster:
+        r = run_cli(
+            "experiment", "--worlds", "s1", "--runs", "1", "--limit", "10", "--genome", PIONEER,
+            "--out", str(out), "--scheduler", cluster.scheduler_address, timeout=300,
+        )  # fmt: skip
+        assert r.returncode == 0, r.stderr
+        assert "on 2 workers" in r.stdout
+    assert len(_records(out)) == 2
+    deadline = time.monotonic() + 20
+    while _servers(out) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert not _servers(out)
+
+
+def _servers(out: Path) -> list[str]:
+    """`zenstage serve` processes still running that this test's workers started."""
+    ps = subprocess.run(["ps", "-eo", "pid,args"], capture_output=True, text=True).stdout
+    return [ln for ln in ps.splitlines() if "cli serve" in ln and "--quit-time 10.0" in ln]
