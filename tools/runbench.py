@@ -11,6 +11,8 @@ experiment: the wall time of the full default experiment (S1-S3, 30 runs a mode)
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import tempfile
 import time
 from pathlib import Path
@@ -104,7 +106,8 @@ def bench_experiment(steps: int = 0) -> dict:
             scheduler=None,
         )
         t0 = time.perf_counter()
-        code = experiment.main(args)
+        with contextlib.redirect_stdout(io.StringIO()):  # keep --json's output one object
+            code = experiment.main(args)
         wall = time.perf_counter() - t0
         recs = experiment.read_done(Path(tmp) / experiment.RUNS_FILE)
     sim = sum(r["t"] for r in recs)
