@@ -51,7 +51,7 @@ def test_crossover_averages_when_types_agree_and_copies_otherwise():
 
 def test_mutation_rate_zero_keeps_and_rate_one_redraws_within_limits():
     p = params_mod.defaults()
-    lim = evolve.limits(p)
+    lim = genome_mod.limits(p)
     rng = np.random.default_rng(0)
     rows = [genome_mod.random_behaviour(j, rng, p) for j in range(8)]
     assert evolve.mutate(rows, 0.0, rng, lim) == rows

@@ -179,6 +179,14 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return bench.main(args)
 
 
+def _add_run_options(p: argparse.ArgumentParser) -> None:
+    """The options evolve and experiment share: parameters, and where the runs go."""
+    p.add_argument("--params", help="a TOML file overriding client/stl/defaults.toml")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, help="local processes (default: all cores)")
+    where.add_argument("--scheduler", help="a Dask scheduler, e.g. tcp://HOST:8786")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="zenstage", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
@@ -250,10 +258,7 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--mutation", type=float, default=0.05, help="per-attribute mutation rate")
     e.add_argument("--seed", type=int, default=0, help="seed of every random choice")
     e.add_argument("--out", default="epuck-evolved.txt", help="the genetic sequence file")
-    e.add_argument("--params", help="a TOML file overriding client/stl/defaults.toml")
-    where = e.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, help="local processes (default: all cores)")
-    where.add_argument("--scheduler", help="a Dask scheduler, e.g. tcp://HOST:8786")
+    _add_run_options(e)
     e.set_defaults(func=cmd_evolve)
 
     x = sub.add_parser("experiment", help="the transfer experiment: Table 2, trails, boxplots")
@@ -264,10 +269,7 @@ def build_parser() -> argparse.ArgumentParser:
     x.add_argument("--platform", choices=["pioneer", "epuck"], help="default: by the worlds")
     x.add_argument("--seed", type=int, default=0, help="seed of every pair seed")
     x.add_argument("--limit", type=float, help="fail limit in s (default: the world's quit_time)")
-    x.add_argument("--params", help="a TOML file overriding client/stl/defaults.toml")
-    where = x.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, help="local processes (default: all cores)")
-    where.add_argument("--scheduler", help="a Dask scheduler, e.g. tcp://HOST:8786")
+    _add_run_options(x)
     x.set_defaults(func=cmd_experiment)
 
     b = sub.add_parser("bench", help="benchmarks (print figures and ratios)")

@@ -9,7 +9,6 @@ prints the outcome, task time and collisions, writes the robot's trail over the 
 from __future__ import annotations
 
 import argparse
-import json
 import time
 from pathlib import Path
 
@@ -17,6 +16,7 @@ import numpy as np
 
 from ..client.stl import genome as genome_mod
 from ..client.stl import run as stl_run
+from ..client.stl.loop import PoseTrail
 from ..client.stl.network import MODES
 from ..proxies import PlayerClient, PlayerError
 from ..server import world as world_mod
@@ -27,27 +27,17 @@ WORLDS = ROOT / "worlds"
 GENOME = ROOT / "genomes" / "epuck-evolved.txt"
 
 
-class Trail:
-    """A ``--log`` sink that keeps each cycle's pose (the loop writes one JSON line a cycle)."""
-
-    def __init__(self) -> None:
-        self.poses: list[tuple[float, float, float]] = []
-
-    def write(self, line: str) -> None:
-        self.poses.append(tuple(json.loads(line)["pose"]))
-
-
 def run(
     world: str, genome: str, mode: str, steps: int, seed: int, out: str, robot: str = "r0"
 ) -> dict:
     """Serve ``world`` in a subprocess, run the STL Pioneer against it, draw the trail."""
-    trail = Trail()
+    trail = PoseTrail()
     with procs.server(world, "--seed", str(seed)) as (endpoint, _proc):
         client = PlayerClient(connect=endpoint, robot=robot)
         try:
             t0 = time.perf_counter()
             outcome = stl_run.run(
-                genome, "pioneer", mode, client=client, seed=seed, log=trail, max_cycles=steps
+                genome, "pioneer", mode, client=client, seed=seed, max_cycles=steps, trace=trail
             )
             wall = time.perf_counter() - t0
         finally:
@@ -70,9 +60,7 @@ def picture(w: world_mod.World, trail: np.ndarray, out: str, title: str) -> None
     fig, ax = render.figure_for(box)
     box = render.draw_world(ax, w, robots=True)
     render.draw_scale_bar(ax, box)
-    ax.plot(trail[:, 0], trail[:, 1], color="tab:blue", lw=1.5, zorder=6, label="trail")
-    ax.plot(*trail[0], "o", color="tab:green", zorder=7, label="start")
-    ax.plot(*trail[-1], "s", color="tab:red", zorder=7, label="end")
+    render.draw_trail(ax, trail)
     ax.legend(loc="upper right", fontsize=8)
     ax.set_title(title, fontsize=10)
     fig.tight_layout()

@@ -38,6 +38,7 @@ result does not depend on the number of workers or the order in which evaluation
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import os
@@ -151,19 +152,6 @@ def random_robot(rng: np.random.Generator, p: params_mod.Params) -> Robot:
     )
 
 
-def limits(p: params_mod.Params) -> dict[str, tuple[int, int]]:
-    """The legal range of each attribute (ais-spec sec. 3)."""
-    return {
-        "T": (genome_mod.TYPE_MIN, genome_mod.TYPE_MAX),
-        "S": (p.behaviour.speed_min, p.behaviour.speed_max),
-        "F": (0, genome_mod.PERCENT_MAX),
-        "A": (0, genome_mod.PERCENT_MAX),
-        "D": (genome_mod.LEFT, genome_mod.RIGHT),
-        "Rf": (0, genome_mod.PERCENT_MAX),
-        "Ra": (0, genome_mod.PERCENT_MAX),
-    }
-
-
 def _mean_int(a: int, b: int) -> int:
     """The average of two integer attributes, halves rounded up (deterministic)."""
     return (a + b + 1) // 2
@@ -203,7 +191,7 @@ def mutate(
                 for g, h in zip(GENES, hit, strict=True)
                 if h
             }
-            b = Behaviour(**{**{f: getattr(b, f) for f in FIELDS}, **new})
+            b = dataclasses.replace(b, **new)
         out.append(b)
     return out
 
@@ -225,7 +213,7 @@ def next_generation(
     mu = relative_fitness([r.selection_time() for r in robots], [r.collisions for r in robots], rho)
     order = sorted(range(len(robots)), key=lambda k: (costs[k], k))
     out = [robots[k] for k in order[: min(p.ltl.elite, len(robots))]]
-    lim = limits(p)
+    lim = genome_mod.limits(p)
     while len(out) < len(robots):
         i = roulette(mu, rng)
         j = roulette(mu, rng, exclude=i)
@@ -316,7 +304,7 @@ def evaluate(task: dict) -> dict:
     progress = 1.0 if out.status == "goal" else max(0.0, 1.0 - min(bot.nearest, start) / start)
     net = out.network
     final = [
-        Behaviour(**{**{f: getattr(b, f) for f in FIELDS}, "score": round(net.scores[0][j], 3)})
+        dataclasses.replace(b, score=round(net.scores[0][j], 3))
         for j, b in enumerate(net.behaviours[0])
     ]
     t = out.task_time if out.status == "goal" else limit
@@ -543,23 +531,26 @@ class Result:
     wall_s: float
 
 
-def _tasks(s: Settings, pops: list[Population], world: str) -> list[dict]:
-    tasks = []
-    for q in pops:
-        if q.done:
-            continue
-        for k, r in enumerate(q.robots):
-            if not r.evaluated:
-                tasks.append(
-                    {
-                        "key": [q.index, k],
-                        "world": world,
-                        "params": s.params,
-                        "seed": eval_seed(s.seed, q.index, q.generation, k),
-                        "behaviours": [behaviour_row(b) for b in r.behaviours],
-                    }
-                )
-    return tasks
+def make_task(key: list, world: str, params: str | None, seed: int, robot: Robot) -> dict:
+    """What :func:`evaluate` takes: plain data, so it pickles to any worker."""
+    return {
+        "key": key,
+        "world": world,
+        "params": params,
+        "seed": seed,
+        "behaviours": [behaviour_row(b) for b in robot.behaviours],
+    }
+
+
+def _tasks(s: Settings, pops: list[Population]) -> list[dict]:
+    """The evaluations the active populations' new robots need."""
+    return [
+        make_task([q.index, k], s.world, s.params, eval_seed(s.seed, q.index, q.generation, k), r)
+        for q in pops
+        if not q.done
+        for k, r in enumerate(q.robots)
+        if not r.evaluated
+    ]
 
 
 def _close_generation(q: Population, s: Settings, p: params_mod.Params) -> None:
@@ -602,7 +593,7 @@ def evolve(
     t0 = time.perf_counter()
     n_eval = 0
     while not all(q.done for q in pops):
-        tasks = _tasks(s, pops, s.world)
+        tasks = _tasks(s, pops)
         for res in executor.imap(evaluate, tasks):
             qi, k = res["key"]
             pops[qi].robots[k] = Robot(
@@ -728,15 +719,14 @@ def _progress(bar, s: Settings, p: params_mod.Params) -> Callable[[dict], None]:
         pops = ev["populations"]
         if "result" in ev:
             bar.update(1)
-        # the bar's total: what is left at most, given which populations stopped
-        left = sum(
-            (p.ltl.max_generations - q.generation) * s.size
-            - (sum(r.evaluated for r in q.robots) if not ev.get("generation_done") else s.size)
-            for q in pops
-            if not q.done
-        )
-        bar.total = bar.n + max(left, 0)
         active = [q for q in pops if not q.done]
+        # the bar's total: done, plus at most what the active populations have left
+        bred = s.size - min(p.ltl.elite, s.size)  # evaluations a later generation needs
+        bar.total = bar.n + sum(
+            sum(not r.evaluated for r in q.robots)
+            + (p.ltl.max_generations - q.generation - 1) * bred
+            for q in active
+        )
         shown = active or pops
         fits = [fitness(r, rho) for q in shown for r in q.robots if r.evaluated]
         rate = ev["evaluations"] / max(time.perf_counter() - t0, 1e-9)

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import atexit
+import contextlib
 import json
 import multiprocessing.util
 import os
@@ -32,6 +33,7 @@ import numpy as np
 
 from ..client.stl import genome as genome_mod
 from ..client.stl import params as params_mod
+from ..client.stl.loop import PoseTrail
 from ..client.stl.network import IDIOTYPIC, RL
 from . import report, stats
 from .evolve import Executor, make_executor
@@ -134,17 +136,17 @@ def _server_for(world_file: str, limit: float | None) -> str:
     args = ["--stay", "--quiet"]
     if limit is not None:
         args += ["--quit-time", str(limit)]
-    cm = procs.server(world_file, *args)
-    endpoint, proc = cm.__enter__()
-    _SERVER.update(key=key, cm=cm, endpoint=endpoint, proc=proc)
+    stack = contextlib.ExitStack()
+    endpoint, proc = stack.enter_context(procs.server(world_file, *args))
+    _SERVER.update(key=key, stack=stack, endpoint=endpoint, proc=proc)
     return endpoint
 
 
 def _stop_server() -> None:
-    cm = _SERVER.pop("cm", None)
+    stack = _SERVER.pop("stack", None)
     _SERVER.clear()
-    if cm is not None:
-        cm.__exit__(None, None, None)
+    if stack is not None:
+        stack.close()
 
 
 # A pool worker leaves through os._exit, which skips atexit but runs multiprocessing's own
@@ -153,26 +155,13 @@ atexit.register(_stop_server)
 multiprocessing.util.Finalize(None, _stop_server, exitpriority=10)
 
 
-class _Path:
-    """A ``--log`` sink of the STL loop keeping every PATH_EVERY-th pose (m, m, rad)."""
-
-    def __init__(self) -> None:
-        self.poses: list[list[float]] = []
-        self.n = 0
-
-    def write(self, line: str) -> None:
-        if self.n % PATH_EVERY == 0:
-            self.poses.append([round(v, 3) for v in json.loads(line)["pose"]])
-        self.n += 1
-
-
 def run_job(job: dict) -> dict:
     """One run over Zenoh: reset this worker's server to the pair seed, run the STL loop."""
     from ..client.stl import run as stl_run
     from ..proxies import PlayerClient, SimulationProxy
 
     endpoint = _server_for(world_path(job["world_file"]), job["limit"])
-    path = _Path()
+    path = PoseTrail(every=PATH_EVERY, digits=3)
     t0 = time.perf_counter()
     client = PlayerClient(connect=endpoint, robot="r0", timeout=10.0)
     try:
@@ -184,7 +173,7 @@ def run_job(job: dict) -> dict:
             client=client,
             seed=job["seed"],
             params=job["params"],
-            log=path,
+            trace=path,
         )
     finally:
         client.close()

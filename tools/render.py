@@ -187,6 +187,13 @@ def draw_scale_bar(ax, box) -> None:
     ax.text(x + length / 2, y, label, ha="center", va="bottom", fontsize=8, zorder=8)
 
 
+def draw_trail(ax, path: np.ndarray, color: str = "tab:blue", lw: float = 1.5) -> None:
+    """A robot's path (rows x, y[, yaw]) with its start and end marked, and a legend."""
+    ax.plot(path[:, 0], path[:, 1], color=color, lw=lw, zorder=6, label="trail")
+    ax.plot(*path[0, :2], "o", color="tab:green", zorder=7, label="start")
+    ax.plot(*path[-1, :2], "s", color="tab:red", zorder=7, label="end")
+
+
 def figure_for(box, size_in: float = 7.0):
     w, h = box[2] - box[0], box[3] - box[1]
     aspect = h / w if w > 0 else 1.0

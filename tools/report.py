@@ -294,10 +294,7 @@ def _draw_run(ax, world_file: str, mode: str, r: Mapping | None) -> None:
     box = render.draw_world(ax, w, robots=has_yaw)
     render.draw_scale_bar(ax, box)
     if path.shape[0]:
-        color = MODE_COLORS[mode]
-        ax.plot(path[:, 0], path[:, 1], color=color, lw=1.2, zorder=6, label="trail")
-        ax.plot(*path[0, :2], "o", color="tab:green", zorder=7, label="start")
-        ax.plot(*path[-1, :2], "s", color="tab:red", zorder=7, label="end")
+        render.draw_trail(ax, path, MODE_COLORS[mode], lw=1.2)
         ax.legend(loc="upper right", fontsize=7)
     ax.set_title(
         f"{MODE_LABELS[mode]} (run {r['run']}): {r['outcome']}, "

@@ -33,16 +33,7 @@ def _sample_tasks(n: int) -> list[dict]:
     p = params_mod.defaults()
     rng = np.random.default_rng(12345)
     world = str(evolve.DEFAULT_WORLD)
-    return [
-        {
-            "key": [0, k],
-            "world": world,
-            "params": None,
-            "seed": k,
-            "behaviours": [evolve.behaviour_row(b) for b in evolve.random_robot(rng, p).behaviours],
-        }
-        for k in range(n)
-    ]
+    return [evolve.make_task([0, k], world, None, k, evolve.random_robot(rng, p)) for k in range(n)]
 
 
 def _rate(executor: evolve.Executor, tasks: list[dict]) -> float:

@@ -94,7 +94,8 @@ def _number(tok: str, where: str, what: str) -> float:
     return x
 
 
-def _limits(p: params_mod.Params) -> dict[str, tuple[int | float, int | float]]:
+def limits(p: params_mod.Params) -> dict[str, tuple[int | float, int | float]]:
+    """The legal range of each field of a behaviour line (ais-spec sec. 3)."""
     return {
         "antigen": (0, N_ANTIGENS - 1),
         "T": (TYPE_MIN, TYPE_MAX),
@@ -137,7 +138,7 @@ def _close_set(header_line: int, index: int, seen: dict[int, int], where: str) -
 
 def parse(text: str, path: str = "<genome>", p: params_mod.Params | None = None) -> Genome:
     """Parse the text of a genetic sequence file (``path`` is only for messages)."""
-    limits = _limits(p or params_mod.defaults())
+    lim = limits(p or params_mod.defaults())
     sets: list[BehaviourSet] = []
     current: dict | None = None
 
@@ -183,7 +184,7 @@ def parse(text: str, path: str = "<genome>", p: params_mod.Params | None = None)
                 f"{where}: expected a header 'set <index> <task_time_s> <collisions>' "
                 "before the first behaviour"
             )
-        b = _behaviour(toks, where, limits)
+        b = _behaviour(toks, where, lim)
         if b.antigen in current["seen"]:
             raise GenomeError(
                 f"{where}: expected each antigen once per set; antigen {b.antigen} of set "
@@ -216,7 +217,7 @@ def random_behaviour(
     antigen: int, rng: np.random.Generator, p: params_mod.Params | None = None, score: float = 50.0
 ) -> Behaviour:
     """A behaviour for ``antigen`` with every attribute drawn uniformly within its limits."""
-    lim = _limits(p or params_mod.defaults())
+    lim = limits(p or params_mod.defaults())
     draw = {f: int(rng.integers(lim[f][0], lim[f][1] + 1)) for f in FIELDS[1:-1]}
     return Behaviour(antigen=antigen, score=score, **draw)
 

@@ -87,6 +87,21 @@ class Outcome:
         return {k: v for k, v in self.__dict__.items() if k != "network"}
 
 
+class PoseTrail:
+    """A ``trace`` for :func:`run` that keeps every ``every``-th cycle's pose (x m, y m, yaw rad),
+    rounded to ``digits``: the robot's path for trail pictures and result files."""
+
+    def __init__(self, every: int = 1, digits: int = 5) -> None:
+        self.every, self.digits = every, digits
+        self.poses: list[list[float]] = []
+        self.n = 0
+
+    def __call__(self, sensors: Sensors) -> None:
+        if self.n % self.every == 0:
+            self.poses.append([round(v, self.digits) for v in sensors.pose])
+        self.n += 1
+
+
 def _log_line(
     cycle: int,
     sensors: Sensors,
@@ -124,11 +139,14 @@ def run(
     log: TextIO | None = None,
     max_cycles: int = 0,
     after_reinforce: Learner | None = None,
+    trace: Callable[[Sensors], None] | None = None,
 ) -> Outcome:
     """Run the 11 blocks until the episode ends (or ``max_cycles`` > 0 cycles have run).
 
     ``after_reinforce(net, i, j, reward, rng)``, if given, runs after each block 8 with the
     antibody i and antigen j just scored: the LTL phase replaces poor behaviours there.
+    ``trace(sensors)``, if given, sees each executed cycle's sensors (poses for trails,
+    without the JSON of ``log``).
     """
     if mode not in MODES:
         raise ValueError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
@@ -187,6 +205,8 @@ def run(
         use[i] += 1
         if log is not None:
             log.write(_log_line(cycles, sensors, j, i, wheels, r, net))
+        if trace is not None:
+            trace(sensors)
         prev = (sensors, blob, j, i, wheels)
         cycles += 1
         cpu += clock() - t0

@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import TextIO
 
@@ -26,6 +27,7 @@ from . import genome as genome_mod
 from . import loop
 from . import params as params_mod
 from .network import IDIOTYPIC, MODES
+from .sensing import Sensors
 
 PLATFORMS = {"pioneer": PioneerRobot, "epuck": EpuckRobot}
 EXIT_USER_ERROR = 2
@@ -65,11 +67,13 @@ def run(
     params: params_mod.Params | str | Path | None = None,
     log: str | Path | TextIO | None = None,
     max_cycles: int = 0,
+    trace: Callable[[Sensors], None] | None = None,
 ) -> loop.Outcome:
     """Run the STL loop on ``platform`` for one episode and return its outcome.
 
     Give an open ``client`` (e.g. over ``InProcessTransport``) or let this connect to
-    ``connect`` (a Zenoh endpoint). Raises GenomeError/ParamsError for bad files,
+    ``connect`` (a Zenoh endpoint). ``trace(sensors)`` sees every executed cycle (e.g. a
+    :class:`~zenstage.client.stl.loop.PoseTrail`). Raises GenomeError/ParamsError for bad files,
     PlatformError for a robot that lacks the platform's devices, PlayerError for transport
     trouble.
     """
@@ -88,7 +92,7 @@ def run(
             else:
                 out = stack.enter_context(open(log, "w", encoding="utf-8"))  # noqa: SIM115
             bot = PLATFORMS[platform](client, p)
-            return loop.run(bot, g, p, mode, seed, out, max_cycles)
+            return loop.run(bot, g, p, mode, seed, out, max_cycles, trace=trace)
     finally:
         if own:
             client.close()
