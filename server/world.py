@@ -2,7 +2,8 @@
 
 Pure simulation: no transport, no drawing, no printing. One step is one ``interval_sim``:
 every position model's command becomes a proposed pose, the physics refuses moves that overlap
-an obstacle (the robot stalls; a collision is counted when a stall begins), odometry is
+an obstacle (the robot stalls; a collision is counted when a stall begins and again for each
+``collision_repeat`` seconds it lasts), odometry is
 integrated, and the episode is judged (a robot reached a goal zone, or ``quit_time`` passed).
 Every random choice comes from one seed through :meth:`World.reset`.
 """
@@ -43,6 +44,10 @@ IGNORED_WORLD_PROPS = (
 
 #: Chosen: default gap (m) between models re-placed by ``place_random``.
 DEFAULT_PLACE_CLEARANCE = 0.3
+#: Chosen: a stall that lasts counts one more collision for every this many seconds of it
+#: (world property ``collision_repeat``; 0 counts a contact once, however long it lasts), so a
+#: robot pinned against a wall for minutes is not a cheap run.
+DEFAULT_COLLISION_REPEAT_S = 1.0
 
 RUNNING = "running"
 GOAL = "goal"
@@ -77,6 +82,11 @@ class World:
         self.speedup = w.read_float("speedup", 1.0)
         self.threads = w.read_int("threads", 1)
         self.place_clearance = w.read_length("place_clearance", DEFAULT_PLACE_CLEARANCE)
+        repeat = w.read_float("collision_repeat", DEFAULT_COLLISION_REPEAT_S)
+        if repeat < 0:
+            raise WorldFileError(w.where("collision_repeat"), "collision_repeat must be >= 0 (s)")
+        #: steps of one stall between two counted collisions (0: count a contact once)
+        self.collision_repeat_steps = max(1, round(repeat / self.interval_sim)) if repeat else 0
         w.touch(*IGNORED_WORLD_PROPS, "size")
         self.window: dict[str, object] = {}
 
@@ -497,9 +507,14 @@ class World:
         dt = self.interval_sim
         proposed = self.drive.propose(self.poses, dt)
         poses, stalled = self.physics.move(self.poses, proposed)
-        began = stalled & ~self.drive.stall
-        self.drive.collisions += began
-        self.drive.stall = stalled
+        d = self.drive
+        d.stall_steps = np.where(stalled, d.stall_steps + 1, 0)
+        if self.collision_repeat_steps:  # the stall's first step, then every repeat
+            began = stalled & ((d.stall_steps - 1) % self.collision_repeat_steps == 0)
+        else:
+            began = stalled & (d.stall_steps == 1)
+        d.collisions += began
+        d.stall = stalled
         self.poses = poses
         self.drive.localize(poses, dt)
         if self.sensing:

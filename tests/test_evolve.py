@@ -112,7 +112,7 @@ def test_evaluation_is_a_pure_function_of_its_task(short_params):
     robot = evolve.random_robot(rng, p)
     task = {
         "key": [0, 0],
-        "world": TRAINING,
+        "worlds": [TRAINING],
         "params": short_params,
         "seed": 17,
         "behaviours": [evolve.behaviour_row(b) for b in robot.behaviours],
@@ -178,7 +178,7 @@ def test_a_checkpoint_of_another_evolution_is_refused_in_one_line(tmp_path, shor
     out = tmp_path / "g.txt"
     ckpt = tmp_path / "g.txt.checkpoint"
     world = evolve.resolve_world("worlds/training.world")
-    s = evolve.Settings(world, 2, 4, 0.05, 99, short_params)
+    s = evolve.Settings((world,), 2, 4, 0.05, 99, short_params)
     evolve.save_checkpoint(ckpt, s, evolve.initial_populations(s, params_mod.load(short_params)))
     r = _evolve(out, short_params)
     assert r.returncode == 2

@@ -9,6 +9,7 @@ import pytest
 from conftest import BOT_DEFINE, STAGE_WORLDS, run_cli
 from zenstage.server import world as world_mod
 from zenstage.server.models.ranger import RangerModel
+from zenstage.server.worldfile import WorldFileError
 
 SIMPLE = str(STAGE_WORLDS / "simple.world")
 
@@ -68,29 +69,46 @@ def _front_x(w, name="r0"):
     return float((x + pts[:, 0] * math.cos(a) - pts[:, 1] * math.sin(a)).max())
 
 
-def test_wall_at_full_speed_stalls_once_without_overlap(write_world):
+def test_wall_at_full_speed_stalls_without_overlap_and_counts_each_second(write_world):
     w = world_mod.load(write_world(WALL_WORLD))
     w.set_speed("r0", 5.0, 0, 0)  # clamped to velocity_bounds: 0.5 m/s
     w.step()
     assert w.drive.vel[0, 0] == pytest.approx(0.5)
     fronts = []
+    stalled_steps = 0
     for _ in range(100):
         w.step()
+        stalled_steps += bool(w.drive.stall[0])
         fronts.append(_front_x(w))
         assert fronts[-1] <= 1.95 + 1e-9  # the wall's near face
-    assert w.drive.stall[0]
-    assert w.episode.collisions["r0"] == 1
-    assert int(w.drive.collisions[0]) == 1
+    assert w.drive.stall[0] and stalled_steps == 66  # 3.4 s to the wall, then pinned
+    # one collision when the stall begins, one more for each further second (10 steps) of it
+    assert w.episode.collisions["r0"] == 7 == 1 + (stalled_steps - 1) // 10
+    assert int(w.drive.collisions[0]) == 7
     assert fronts[-1] > 1.95 - 0.05 - 1e-9  # stopped within one step of the wall
-    # backing off clears the stall; driving in again counts a second collision
+    # backing off clears the stall; driving in again counts a new collision at once
     w.set_speed("r0", -0.5, 0, 0)
     for _ in range(5):
         w.step()
     assert not w.drive.stall[0]
     w.set_speed("r0", 0.5, 0, 0)
-    for _ in range(20):
+    for _ in range(7):
         w.step()
-    assert w.episode.collisions["r0"] == 2
+    assert w.drive.stall[0] and w.drive.stall_steps[0] < 10
+    assert w.episode.collisions["r0"] == 8
+
+
+def test_collision_repeat_zero_counts_a_contact_once(write_world):
+    w = world_mod.load(write_world("collision_repeat 0\n" + WALL_WORLD))
+    w.set_speed("r0", 0.5, 0, 0)
+    for _ in range(100):
+        w.step()
+    assert w.drive.stall[0] and w.episode.collisions["r0"] == 1
+
+
+def test_collision_repeat_must_not_be_negative(write_world):
+    with pytest.raises(WorldFileError, match=r":\d+:\d+: collision_repeat must be >= 0"):
+        world_mod.load(write_world("collision_repeat -1\n" + WALL_WORLD))
 
 
 def test_no_tunnelling_through_thin_wall(write_world):
@@ -114,7 +132,10 @@ def test_robots_collide_with_each_other(write_world):
     w.set_speed("b", 0.5, 0, 0)
     for _ in range(40):
         w.step()
-    assert w.episode.collisions == {"a": 1, "b": 1}
+    # they meet after about 1 s and stay pressed together: one collision each, then one a second
+    stalled = int(w.drive.stall_steps[0])
+    assert w.drive.stall.all() and 20 < stalled < 40
+    assert w.episode.collisions == {"a": 1 + (stalled - 1) // 10, "b": 1 + (stalled - 1) // 10}
     gap = w.poses[1, 0] - w.poses[0, 0]
     assert gap > 0.44 - 0.05  # bodies (0.26 behind, 0.18 ahead of the pose) never overlap
 
@@ -254,7 +275,7 @@ def test_sim_cli_prints_poses_stalls_collisions(write_world):
     assert r.returncode == 0, r.stderr
     assert "60 steps, sim time 6.00 s" in r.stdout
     line = next(s for s in r.stdout.splitlines() if s.strip().startswith("r0"))
-    assert "stalled" in line and "collisions 1" in line
+    assert "stalled" in line and "collisions 3" in line  # pinned for 2.6 s: at 0, 1 and 2 s
 
 
 def test_unknown_robot_is_a_clear_error(write_world):

@@ -173,6 +173,18 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     return experiment.main(args)
 
 
+def cmd_analyze(args: argparse.Namespace) -> int:
+    from . import analyze
+
+    return analyze.main(args)
+
+
+def cmd_calibrate(args: argparse.Namespace) -> int:
+    from . import calibrate
+
+    return calibrate.main(args)
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     from . import bench
 
@@ -252,7 +264,12 @@ def build_parser() -> argparse.ArgumentParser:
     d.set_defaults(func=cmd_demo)
 
     e = sub.add_parser("evolve", help="the LTL phase: evolve e-puck behaviour sets (a GA)")
-    e.add_argument("--world", default="worlds/training.world", help="the training world")
+    e.add_argument(
+        "--world",
+        nargs="+",
+        help="the training worlds; every robot runs in each (default: worlds/training.world "
+        "worlds/training-mirror.world)",
+    )
     e.add_argument("--populations", type=int, default=5, help="n, populations (one set each)")
     e.add_argument("--size", type=int, default=10, help="x, robots per population")
     e.add_argument("--mutation", type=float, default=0.05, help="per-attribute mutation rate")
@@ -271,6 +288,22 @@ def build_parser() -> argparse.ArgumentParser:
     x.add_argument("--limit", type=float, help="fail limit in s (default: the world's quit_time)")
     _add_run_options(x)
     x.set_defaults(func=cmd_experiment)
+
+    a = sub.add_parser("analyze", help="diagnostics of an experiment's runs, per world and mode")
+    a.add_argument("runs", help="a runs.jsonl (or the folder that holds it)")
+    a.set_defaults(func=cmd_analyze)
+
+    c = sub.add_parser(
+        "calibrate", help="choose the Pioneer-side constants on the calibration worlds"
+    )
+    c.add_argument("--runs", type=int, default=20, help="runs per world, mode and candidate")
+    c.add_argument("--genome", help="genetic sequence file (default: genomes/epuck-evolved.txt)")
+    c.add_argument("--out", default="results/calibration", help="directory for its records")
+    c.add_argument("--seed", type=int, default=1000, help="seed of every pair seed")
+    c.add_argument("--step", action="append", help="only this step (repeatable)")
+    c.add_argument("--make-worlds", action="store_true", help="rewrite the derived worlds, stop")
+    _add_run_options(c)
+    c.set_defaults(func=cmd_calibrate)
 
     b = sub.add_parser("bench", help="benchmarks (print figures and ratios)")
     b.add_argument(

@@ -61,9 +61,11 @@ from ..client.stl.network import RL, Network, relative_fitness
 from .route import Route
 
 WORLDS = Path(__file__).resolve().parents[1] / "worlds"
-DEFAULT_WORLD = WORLDS / "training.world"
+#: Every robot runs in both (chosen): the training world and its mirror image, whose route
+#: runs the other way round, so a one-direction wall follower cannot win.
+DEFAULT_WORLDS = ("worlds/training.world", "worlds/training-mirror.world")
 CHECKPOINT_SUFFIX = ".checkpoint"
-CHECKPOINT_VERSION = 1
+CHECKPOINT_VERSION = 2
 #: Less than this (m) nearer the goal is not progress (a robot turning on the spot jitters).
 PROGRESS_STEP_M = 0.02
 #: Fitness as plotted and shown: FITNESS_SCALE_S / (t + rho c), so a 100 s clean run scores 10.
@@ -91,6 +93,8 @@ class Robot:
     status: str = ""
     replacements: int = 0
     progress: float = 0.0  # fraction of the route to the goal covered at best (1 at the goal)
+    #: the mean selection time of its runs (one per training world), if it ran in several
+    selection: float | None = None
 
     @property
     def evaluated(self) -> bool:
@@ -101,10 +105,12 @@ class Robot:
 
         A time-out scores the time limit [spec]; zenstage adds the part of the route it did
         not cover, so the GA can tell a robot four doors along from one that never left the
-        first room. Any robot that reaches the goal beats any that does not.
+        first room. Any robot that reaches the goal beats any that does not. A robot evaluated
+        in several worlds scores the mean of this over its runs.
         """
-        t = float(self.task_time)
-        return t if self.status == "goal" else t * (2.0 - self.progress)
+        if self.selection is not None:
+            return float(self.selection)
+        return run_selection_time(float(self.task_time), self.status, self.progress)
 
     def cost(self, rho: float) -> float:
         """t + rho c, eq. (1)'s denominator term (t the selection time): lower is fitter."""
@@ -118,6 +124,7 @@ class Robot:
             "status": self.status,
             "replacements": self.replacements,
             "progress": self.progress,
+            "selection": self.selection,
         }
 
     @classmethod
@@ -129,7 +136,13 @@ class Robot:
             d["status"],
             d["replacements"],
             d["progress"],
+            d.get("selection"),
         )
+
+
+def run_selection_time(t: float, status: str, progress: float) -> float:
+    """One run's selection time: t at the goal, else t (2 - progress) (see Robot)."""
+    return t if status == "goal" else t * (2.0 - progress)
 
 
 def behaviour_row(b: Behaviour) -> list:
@@ -264,23 +277,58 @@ def _traced(base: type, world: Any, route: Route, slot: int, stuck_s: float) -> 
 
 
 def evaluate(task: dict) -> dict:
-    """Run one robot in the world (in-process) and return its outcome and final behaviours.
+    """Run one robot in each of its worlds (in-process) and return its outcome and behaviours.
 
-    ``task``: world, params (a file or None), seed, behaviours (rows of file fields), robot
-    (name in the world) and key (returned unchanged). Pure function of ``task``: the world is
-    reset from the seed, the controller's generator is seeded from it too.
+    ``task``: worlds (files), params (a file or None), seed, behaviours (rows of file fields),
+    robot (name in the worlds) and key (returned unchanged). Pure function of ``task``: each
+    world is reset from the seed, the controller's generator is seeded from it too. The robot
+    runs the worlds one after the other (in the given order for an even seed, reversed for an
+    odd one) and carries what a run leaves (replaced behaviours, scores) into the next.
     """
+    worlds = list(task["worlds"])
+    seed = int(task["seed"])
+    if seed % 2:
+        worlds.reverse()
+    behaviours = [row_behaviour(r) for r in task["behaviours"]]
+    runs = []
+    for world in worlds:
+        run = _evaluate_in(world, task.get("params"), seed, behaviours, task.get("robot", "r0"))
+        behaviours = run.pop("final")
+        runs.append(run)
+    k = len(runs)
+    statuses = [r["status"] for r in runs]
+    return {
+        "key": task["key"],
+        "behaviours": [behaviour_row(b) for b in behaviours],
+        "task_time": round(sum(r["task_time"] for r in runs) / k, 3),
+        "collisions": round(sum(r["collisions"] for r in runs) / k, 3),
+        "status": "goal"
+        if all(st == "goal" for st in statuses)
+        else next(st for st in statuses if st != "goal"),
+        "replacements": sum(r["replacements"] for r in runs),
+        "progress": round(sum(r["progress"] for r in runs) / k, 4),
+        "selection": round(
+            sum(run_selection_time(r["task_time"], r["status"], r["progress"]) for r in runs) / k,
+            3,
+        ),
+        "runs": runs,
+    }
+
+
+def _evaluate_in(
+    world: str, params: str | None, seed: int, behaviours: list[Behaviour], name: str
+) -> dict:
+    """One run of the robot with ``behaviours`` in ``world``: its figures and final behaviours."""
     from ..client.platforms.epuck import EpuckRobot
     from ..client.stl import loop
     from ..proxies import PlayerClient
     from ..server.inprocess import InProcessTransport
 
-    w, quit_time, p, route = _world_and_params(task["world"], task.get("params"))
+    w, quit_time, p, route = _world_and_params(world, params)
     limit = p.ltl.time_limit_s
     w.quit_time = min(quit_time, limit) if quit_time > 0 else limit
-    w.reset(int(task["seed"]))
-    behaviours = tuple(row_behaviour(r) for r in task["behaviours"])
-    g = genome_mod.Genome((BehaviourSet(0, 1.0, 0, behaviours),), "<ltl>")
+    w.reset(seed)
+    g = genome_mod.Genome((BehaviourSet(0, 1.0, 0, tuple(behaviours)),), "<ltl>")
     replaced = [0]
     initial, below = p.ltl.initial_score, p.ltl.replace_below
     unseen_penalty = p.ltl.unseen_penalty
@@ -292,13 +340,12 @@ def evaluate(task: dict) -> dict:
             net.replace(i, j, genome_mod.random_behaviour(j, rng, p, initial))
             replaced[0] += 1
 
-    name = task.get("robot", "r0")
     slot = next(m.slot for m in w.positions if m.name == name)
     start = route.remaining(*map(float, w.poses[slot, :2]))
     client = PlayerClient(transport=InProcessTransport(w), robot=name)
     try:
         bot = _traced(EpuckRobot, w, route, slot, p.ltl.stuck_s)(client, p)
-        out = loop.run(bot, g, p, RL, int(task["seed"]), after_reinforce=replace_poor)
+        out = loop.run(bot, g, p, RL, seed, after_reinforce=replace_poor)
     finally:
         client.close()
     progress = 1.0 if out.status == "goal" else max(0.0, 1.0 - min(bot.nearest, start) / start)
@@ -308,15 +355,14 @@ def evaluate(task: dict) -> dict:
         for j, b in enumerate(net.behaviours[0])
     ]
     t = out.task_time if out.status == "goal" else limit
-    status = "stuck" if bot.stuck else out.status
     return {
-        "key": task["key"],
-        "behaviours": [behaviour_row(b) for b in final],
+        "world": Path(world).name,
         "task_time": round(float(t), 3),
         "collisions": int(out.collisions),
-        "status": status,
+        "status": "stuck" if bot.stuck else out.status,
         "replacements": replaced[0],
         "progress": round(progress, 4),
+        "final": final,
     }
 
 
@@ -454,7 +500,7 @@ class Population:
 class Settings:
     """What determines the result (and so goes into the checkpoint and the file header)."""
 
-    world: str
+    worlds: tuple[str, ...]
     populations: int
     size: int
     mutation: float
@@ -462,7 +508,9 @@ class Settings:
     params: str | None
 
     def as_dict(self) -> dict:
-        return dict(self.__dict__)
+        d = dict(self.__dict__)
+        d["worlds"] = list(self.worlds)
+        return d
 
 
 def eval_seed(seed: int, population: int, generation: int, robot: int) -> int:
@@ -531,11 +579,13 @@ class Result:
     wall_s: float
 
 
-def make_task(key: list, world: str, params: str | None, seed: int, robot: Robot) -> dict:
+def make_task(
+    key: list, worlds: tuple[str, ...], params: str | None, seed: int, robot: Robot
+) -> dict:
     """What :func:`evaluate` takes: plain data, so it pickles to any worker."""
     return {
         "key": key,
-        "world": world,
+        "worlds": list(worlds),
         "params": params,
         "seed": seed,
         "behaviours": [behaviour_row(b) for b in robot.behaviours],
@@ -545,7 +595,7 @@ def make_task(key: list, world: str, params: str | None, seed: int, robot: Robot
 def _tasks(s: Settings, pops: list[Population]) -> list[dict]:
     """The evaluations the active populations' new robots need."""
     return [
-        make_task([q.index, k], s.world, s.params, eval_seed(s.seed, q.index, q.generation, k), r)
+        make_task([q.index, k], s.worlds, s.params, eval_seed(s.seed, q.index, q.generation, k), r)
         for q in pops
         if not q.done
         for k, r in enumerate(q.robots)
@@ -603,6 +653,7 @@ def evolve(
                 res["status"],
                 res["replacements"],
                 res["progress"],
+                res["selection"],
             )
             n_eval += 1
             if progress is not None:
@@ -618,7 +669,10 @@ def evolve(
         best = q.fittest(p.ltl.rho)
         sets.append(
             BehaviourSet(
-                q.index, float(best.task_time), int(best.collisions), tuple(best.behaviours)
+                q.index,
+                float(best.task_time),
+                int(math.floor(float(best.collisions) + 0.5)),
+                tuple(best.behaviours),
             )
         )
     return Result(sets, pops, n_eval, time.perf_counter() - t0)
@@ -634,7 +688,7 @@ def command_line(s: Settings, out: Path) -> str:
         "zenstage",
         "evolve",
         "--world",
-        s.world,
+        *s.worlds,
         "--populations",
         str(s.populations),
         "--size",
@@ -767,8 +821,8 @@ def settings_from(args: argparse.Namespace) -> Settings:
         raise EvolveError(f"--mutation must be a probability in 0..1, got {args.mutation}")
     if args.workers is not None and args.workers < 1:
         raise EvolveError(f"--workers must be >= 1, got {args.workers}")
-    world = resolve_world(args.world)
-    return Settings(world, args.populations, args.size, args.mutation, args.seed, args.params)
+    worlds = tuple(resolve_world(w) for w in (args.world or DEFAULT_WORLDS))
+    return Settings(worlds, args.populations, args.size, args.mutation, args.seed, args.params)
 
 
 def _check_world(world: str) -> None:
@@ -790,7 +844,8 @@ def main(args: argparse.Namespace) -> int:
     try:
         s = settings_from(args)
         p = params_mod.load(s.params)
-        _check_world(s.world)
+        for world in s.worlds:
+            _check_world(world)
         out = Path(args.out)
         if not out.parent.exists():
             raise EvolveError(f"--out {out}: no such directory {out.parent}")

@@ -35,13 +35,14 @@ from ..client.stl import genome as genome_mod
 from ..client.stl import params as params_mod
 from ..client.stl.loop import PoseTrail
 from ..client.stl.network import IDIOTYPIC, RL
-from . import report, stats
+from . import analyze, report, stats
 from .evolve import Executor, make_executor
 
 ROOT = Path(__file__).resolve().parents[1]
 WORLDS = ROOT / "worlds"
 GENOME = ROOT / "genomes" / "epuck-evolved.txt"
 RUNS_FILE = "runs.jsonl"
+DIAGNOSTICS_FILE = "diagnostics.md"
 MODES = (IDIOTYPIC, RL)
 #: Poses kept for the trail pictures: one every this many control cycles (0.1 s each).
 PATH_EVERY = 5
@@ -155,17 +156,102 @@ atexit.register(_stop_server)
 multiprocessing.util.Finalize(None, _stop_server, exitpriority=10)
 
 
-def run_job(job: dict) -> dict:
-    """One run over Zenoh: reset this worker's server to the pair seed, run the STL loop."""
-    from ..client.stl import run as stl_run
+def _client_for(job: dict):
+    """A client on robot r0 of this run's world, reset to the run's seed, and its world file.
+
+    Over Zenoh (the experiment): this worker's server. In-process (``job["inprocess"]``, the
+    calibration script): a world this worker keeps, the same protocol and trajectory.
+    """
     from ..proxies import PlayerClient, SimulationProxy
 
-    endpoint = _server_for(world_path(job["world_file"]), job["limit"])
-    path = PoseTrail(every=PATH_EVERY, digits=3)
-    t0 = time.perf_counter()
+    file = world_path(job["world_file"])
+    if job.get("inprocess"):
+        from ..server.inprocess import InProcessTransport
+
+        w, quit_time = _local_world(file)
+        w.quit_time = job["limit"] if job["limit"] is not None else quit_time
+        w.reset(job["seed"])
+        return PlayerClient(transport=InProcessTransport(w), robot="r0")
+    endpoint = _server_for(file, job["limit"])
     client = PlayerClient(connect=endpoint, robot="r0", timeout=10.0)
     try:
         SimulationProxy(client).Reset(job["seed"])
+    except BaseException:
+        client.close()
+        raise
+    return client
+
+
+#: This worker's worlds for in-process runs: file -> (world, the file's quit_time).
+_WORLDS: dict[str, tuple] = {}
+#: Routes to the goal of fixed-layout worlds: file -> (route, the start's distance (m)).
+_ROUTES: dict[str, tuple] = {}
+#: One world per file to lay out for routes (sensing off).
+_ROUTE_WORLDS: dict[str, object] = {}
+
+
+def _local_world(file: str) -> tuple:
+    """This worker's own copy of a world for in-process runs, and the file's quit_time."""
+    from ..server import world as world_mod
+
+    if file not in _WORLDS:
+        w = world_mod.load(file, 0)
+        _WORLDS[file] = (w, w.quit_time)
+    return _WORLDS[file]
+
+
+def _route(file: str, seed: int) -> tuple:
+    """The route to the goal of ``file``'s layout for ``seed``, and the start's distance (m).
+
+    Kept per file for a fixed layout; built anew for a re-placed one (S3), whose grid differs
+    from seed to seed.
+    """
+    from ..server import world as world_mod
+    from .route import Route
+
+    if file in _ROUTES:
+        return _ROUTES[file]
+    if file not in _ROUTE_WORLDS:
+        w = world_mod.load(file, 0)
+        w.sensing = False
+        _ROUTE_WORLDS[file] = w
+    w = _ROUTE_WORLDS[file]
+    w.reset(seed)
+    route = Route(w)
+    out = (route, route.remaining(float(w.poses[0, 0]), float(w.poses[0, 1])))
+    if not w.place_boxes:
+        _ROUTES[file] = out
+    return out
+
+
+def route_progress(world_file: str, seed: int, path: list[list[float]], reached: bool) -> float:
+    """The share of the shortest route to the goal the robot covered at best (1 at the goal)."""
+    if reached:
+        return 1.0
+    if not path:
+        return 0.0
+    route, start = _route(world_path(world_file), seed)
+    if not np.isfinite(start) or start <= 0:
+        return 0.0
+    best = min(route.remaining(float(x), float(y)) for x, y, *_ in path)
+    return round(max(0.0, 1.0 - min(best, start) / start), 4)
+
+
+def run_job(job: dict) -> dict:
+    """One run: reset the world to the pair seed, run the STL loop, keep its path and figures."""
+    from ..client.stl import run as stl_run
+    from ..client.stl.diagnostics import Diagnostics
+
+    path = PoseTrail(every=PATH_EVERY, digits=3)
+    diag = Diagnostics()
+
+    def trace(cycle) -> None:
+        path(cycle)
+        diag(cycle)
+
+    t0 = time.perf_counter()
+    client = _client_for(job)
+    try:
         out = stl_run.run(
             job["genome"],
             job["platform"],
@@ -173,11 +259,12 @@ def run_job(job: dict) -> dict:
             client=client,
             seed=job["seed"],
             params=job["params"],
-            trace=path,
+            trace=trace,
         )
     finally:
         client.close()
     limit = job["limit"]
+    goal = out.status == "goal"
     return {
         "world": job["world"],
         "world_file": job["world_file"],
@@ -185,7 +272,7 @@ def run_job(job: dict) -> dict:
         "mode": job["mode"],
         "run": job["run"],
         "seed": job["seed"],
-        "t": round(out.task_time if out.status == "goal" else (limit or out.task_time), 3),
+        "t": round(out.task_time if goal else (limit or out.task_time), 3),
         "c": out.collisions,
         "outcome": out.status,
         "limit": limit if limit is not None else out.task_time,
@@ -194,6 +281,8 @@ def run_job(job: dict) -> dict:
         "cycles": out.cycles,
         "switches": out.switches,
         "wall_s": round(time.perf_counter() - t0, 3),
+        "progress": route_progress(job["world_file"], job["seed"], path.poses, goal),
+        "diag": diag.summary(goal),
         "path": path.poses,
     }
 
@@ -327,6 +416,7 @@ def main(args: argparse.Namespace) -> int:
     records = read_done(runs_path)  # the report covers every run in OUT, this command's and others'
     files = {r["world"]: world_path(r["world_file"]) for r in records}
     written = report.write_report(records, files, out)
+    written.append(analyze.write(records, out / DIAGNOSTICS_FILE))
     for name in dict.fromkeys(j.world for j in jobs):
         s = stats.world_summary(records, name)
         parts = [

@@ -11,6 +11,7 @@ zenstage's choice.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -50,8 +51,9 @@ class Behaviour:
     score: float
 
     def line(self) -> str:
-        """The behaviour as a line of the file."""
-        score = int(self.score) if float(self.score).is_integer() else round(self.score, 4)
+        """The behaviour as a line of the file: nine integers, the score rounded (the paper's
+        format; a file may give a score with decimals, which reads as written)."""
+        score = int(math.floor(float(self.score) + 0.5))  # halves up, not to even
         return " ".join(str(v) for v in (*[getattr(self, f) for f in FIELDS[:-1]], score))
 
 

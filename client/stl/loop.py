@@ -27,19 +27,33 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Protocol, TextIO
+from typing import NamedTuple, Protocol, TextIO
 
 import numpy as np
 
 from . import antigens, behaviours, reinforcement
 from . import genome as genome_mod
 from .antigens import OBSTACLE_RIGHT
+from .genome import Behaviour
 from .network import IDIOTYPIC, MODES, Network
 from .params import Params
 from .sensing import BlobInfo, Sensors
 
 #: A hook after block 8: (network, antibody i, antigen j, reward, the robot's generator).
 Learner = Callable[[Network, int, int, float, np.random.Generator], None]
+
+
+class Cycle(NamedTuple):
+    """One executed control cycle, as a ``trace`` sees it (blocks 4-11's results)."""
+
+    sensors: Sensors
+    blob: BlobInfo
+    antigen: int  # j, file code 0..7
+    antibody: int  # i, the behaviour set that ran
+    behaviour: Behaviour  # what set i does for antigen j (its T says the type)
+    wheels: tuple[float, float]  # (L, R) psi/s as executed
+    reward: float  # block 7's reward for the previous cycle's behaviour
+    match: float  # set i's reinforcement score for antigen j when it was chosen (0..100)
 
 
 class Robot(Protocol):
@@ -96,9 +110,9 @@ class PoseTrail:
         self.poses: list[list[float]] = []
         self.n = 0
 
-    def __call__(self, sensors: Sensors) -> None:
+    def __call__(self, cycle: Cycle) -> None:
         if self.n % self.every == 0:
-            self.poses.append([round(v, self.digits) for v in sensors.pose])
+            self.poses.append([round(v, self.digits) for v in cycle.sensors.pose])
         self.n += 1
 
 
@@ -139,14 +153,14 @@ def run(
     log: TextIO | None = None,
     max_cycles: int = 0,
     after_reinforce: Learner | None = None,
-    trace: Callable[[Sensors], None] | None = None,
+    trace: Callable[[Cycle], None] | None = None,
 ) -> Outcome:
     """Run the 11 blocks until the episode ends (or ``max_cycles`` > 0 cycles have run).
 
     ``after_reinforce(net, i, j, reward, rng)``, if given, runs after each block 8 with the
     antibody i and antigen j just scored: the LTL phase replaces poor behaviours there.
-    ``trace(sensors)``, if given, sees each executed cycle's sensors (poses for trails,
-    without the JSON of ``log``).
+    ``trace(cycle)``, if given, sees each executed :class:`Cycle` (poses for trails,
+    diagnostics; without the JSON of ``log``).
     """
     if mode not in MODES:
         raise ValueError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
@@ -192,21 +206,23 @@ def run(
             net.reinforce(p_i, p_j, r)  # 8
             if after_reinforce is not None:
                 after_reinforce(net, p_i, p_j, r, rng)
+        current = prev[3] if prev is not None else -1
         if idiotypic:
             adjusted = net.adjusted(j, rng)  # 9: S' from S, the winner's idiotope, c
             net.update_concentrations(adjusted)  # 10
-            i = net.choose(adjusted, rng)  # (9, the spec's step 5: argmax S' c)
+            i = net.choose(adjusted, j, rng, current)  # (9, the spec's step 5: argmax S' c)
         else:
-            i = net.select_rl(j, rng)  # 9: argmax P
+            i = net.select_rl(j, rng, current)  # 9: argmax P
         if prev is not None and i != prev[3]:
             switches += 1
-        wheels = wheel_speeds(net.behaviours[i][j], rng, blob.side)  # 11
+        b = net.behaviours[i][j]
+        wheels = wheel_speeds(b, rng, blob.side)  # 11
         robot.Execute(*wheels)
         use[i] += 1
         if log is not None:
             log.write(_log_line(cycles, sensors, j, i, wheels, r, net))
         if trace is not None:
-            trace(sensors)
+            trace(Cycle(sensors, blob, j, i, b, wheels, r, net.scores[i][j]))
         prev = (sensors, blob, j, i, wheels)
         cycles += 1
         cpu += clock() - t0

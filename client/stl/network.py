@@ -50,16 +50,25 @@ def relative_fitness(
 
 
 def argmax(
-    values: list[float], rng: np.random.Generator | None = None, tolerance: float = 0.0
+    values: list[float],
+    rng: np.random.Generator | None = None,
+    tolerance: float = 0.0,
+    allowed: list[int] | None = None,
+    current: int = -1,
 ) -> int:
-    """Index of the largest value; values within ``tolerance`` of it are ties for ``rng``.
+    """Index of the largest value; values within ``tolerance`` of it are ties.
 
-    Without ``rng`` the first of the ties wins. Plain Python: the network is tiny (n x 8), and
-    numpy's per-call cost would dominate the controller's time.
+    Only indices in ``allowed`` (all if None or empty) compete. Among ties ``current`` (the
+    antibody now running) stays if it is one; otherwise ``rng`` draws one, or without ``rng``
+    the first wins. Plain Python: the network is tiny (n x 8), and numpy's per-call cost would
+    dominate the controller's time.
     """
-    top = max(values) - tolerance
-    ties = [i for i, v in enumerate(values) if v >= top]
-    if len(ties) == 1 or rng is None:
+    idx = allowed or range(len(values))
+    top = max([values[i] for i in idx]) - tolerance
+    ties = [i for i in idx if values[i] >= top]
+    if len(ties) == 1 or current in ties:
+        return ties[0] if len(ties) == 1 else current
+    if rng is None:
         return ties[0]
     return ties[int(rng.random() * len(ties))]
 
@@ -115,10 +124,15 @@ class Network:
             [sum([row[k] for k in cols]) for row in self.P] for cols in self.idiotope_columns
         ]
         self.behaviours = [list(s.behaviours) for s in genome.sets]
+        #: the scores each behaviour started with (the genome's; a replacement's own)
+        self.initial: list[list[float]] = [list(row) for row in self.scores]
         self.score_min = params.reinforcement.score_min
         self.score_max = params.reinforcement.score_max
+        self.restore = params.reinforcement.restore
         self.k: Idiotypic = params.idiotypic
         self.tie = params.selection.tie_tolerance
+        self.min_score = params.selection.min_score
+        self.keep = params.selection.keep_current
         self.c = [1.0] * self.n  # the spec's start: 1.0 each, summing to n
 
     def matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -127,8 +141,21 @@ class Network:
 
     # -- block 8 --------------------------------------------------------------------------
     def reinforce(self, i: int, j: int, reward: float) -> None:
-        """Add ``reward`` to score_ij (clipped to the score range) and update P_ij."""
+        """Add ``reward`` to score_ij (clipped to the score range) and update P_ij.
+
+        Once every antibody's score for antigen j is below ``[selection] min_score`` (all have
+        failed here), each is restored to ``[reinforcement] restore`` times the score it
+        started with (0: never), so the network tries them again in the genome's order.
+        """
         self._set_score(i, j, min(self.score_max, max(self.score_min, self.scores[i][j] + reward)))
+        if self.restore > 0 and all(row[j] < self.min_score for row in self.scores):
+            for k in range(self.n):
+                self._set_score(k, j, self.restore * self.initial[k][j])
+
+    def eligible(self, j: int) -> list[int]:
+        """The antibodies that may run for antigen j: score_ij >= min_score (all if none is)."""
+        floor = self.min_score
+        return [i for i, row in enumerate(self.scores) if row[j] >= floor]
 
     def replace(self, i: int, j: int, behaviour: Behaviour) -> None:
         """Antibody i's behaviour for antigen j becomes ``behaviour``, scored its own score.
@@ -139,6 +166,7 @@ class Network:
         if behaviour.antigen != j:
             raise ValueError(f"a behaviour for antigen {behaviour.antigen} cannot match {j}")
         self.behaviours[i][j] = behaviour
+        self.initial[i][j] = float(behaviour.score)
         self._set_score(i, j, float(behaviour.score))
 
     def _set_score(self, i: int, j: int, s: float) -> None:
@@ -149,9 +177,10 @@ class Network:
         self.link[a][i] = sum([row[k] for k in self.idiotope_columns[a]])
 
     # -- block 9 --------------------------------------------------------------------------
-    def select_rl(self, j: int, rng: np.random.Generator | None = None) -> int:
-        """RL only: the antibody with the highest P for antigen j."""
-        return argmax([row[j] for row in self.P], rng, self.tie)
+    def select_rl(self, j: int, rng: np.random.Generator | None = None, current: int = -1) -> int:
+        """RL only: the eligible antibody with the highest P for antigen j."""
+        cur = current if self.keep else -1
+        return argmax([row[j] for row in self.P], rng, self.tie, self.eligible(j), cur)
 
     def match(
         self, j: int, rng: np.random.Generator | None = None
@@ -159,7 +188,7 @@ class Network:
         """Steps 1-3: S, the round-1 winner w, stimulation, suppression and S'."""
         c, link = self.c, self.link
         S = [row[j] for row in self.P]
-        w = argmax([s * ci for s, ci in zip(S, c, strict=True)], rng, self.tie)
+        w = argmax([s * ci for s, ci in zip(S, c, strict=True)], rng, self.tie, self.eligible(j))
         st = list(link[w])
         su = [row[w] for row in link]
         f = c[w] / self.n
@@ -171,7 +200,7 @@ class Network:
         """Steps 1-3 without the intermediate lists: S' for antigen j (the loop's fast path)."""
         c, link, P = self.c, self.link, self.P
         S = [row[j] for row in P]
-        w = argmax([s * ci for s, ci in zip(S, c, strict=True)], rng, self.tie)
+        w = argmax([s * ci for s, ci in zip(S, c, strict=True)], rng, self.tie, self.eligible(j))
         lw = link[w]
         f = c[w] / self.n
         k1, k2 = f * self.k.k1, f * self.k.k2
@@ -189,13 +218,21 @@ class Network:
         scale = self.n / sum(c)
         self.c = [ci * scale for ci in c]
 
-    def choose(self, adjusted: list[float], rng: np.random.Generator | None = None) -> int:
-        """Step 5: the antibody to execute, argmax S'_i c_i."""
-        return argmax([a * ci for a, ci in zip(adjusted, self.c, strict=True)], rng, self.tie)
+    def choose(
+        self,
+        adjusted: list[float],
+        j: int,
+        rng: np.random.Generator | None = None,
+        current: int = -1,
+    ) -> int:
+        """Step 5: the antibody to execute, argmax S'_i c_i over the eligible antibodies."""
+        cur = current if self.keep else -1
+        values = [a * ci for a, ci in zip(adjusted, self.c, strict=True)]
+        return argmax(values, rng, self.tie, self.eligible(j), cur)
 
     def select_idiotypic(self, j: int, rng: np.random.Generator | None = None) -> Match:
         """Steps 1-5 for antigen j: the match, the concentration update and the choice."""
         S, w, st, su, adjusted = self.match(j, rng)
         self.update_concentrations(adjusted)
-        chosen = self.choose(adjusted, rng)
+        chosen = self.choose(adjusted, j, rng)
         return Match(S, w, st, su, adjusted, chosen)

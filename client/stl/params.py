@@ -58,6 +58,11 @@ class Pioneer:
     epuck_wheel_radius_m: float
     epuck_axle_m: float
     zeta: float
+    hull_relative: bool
+    stall_is_collision: bool
+    kinematics: str
+    similarity_k: float
+    similarity_tau: float
 
 
 @dataclass(frozen=True)
@@ -82,6 +87,7 @@ class Reinforcement:
     stall: float
     score_min: float
     score_max: float
+    restore: float
 
 
 @dataclass(frozen=True)
@@ -96,6 +102,8 @@ class Idiotypic:
 @dataclass(frozen=True)
 class Selection:
     tie_tolerance: float
+    min_score: float
+    keep_current: bool
 
 
 @dataclass(frozen=True)
@@ -187,6 +195,9 @@ _CHECKS: dict[str, tuple[str, Callable[[float], bool]]] = {
     "pioneer.epuck_wheel_radius_m": ("a length > 0 (m)", _pos),
     "pioneer.epuck_axle_m": ("a length > 0 (m)", _pos),
     "pioneer.zeta": ("a number > 0", _pos),
+    "pioneer.kinematics": ('"paper" or "similar"', lambda x: x in ("paper", "similar")),
+    "pioneer.similarity_k": ("a number > 0", _pos),
+    "pioneer.similarity_tau": ("a number > 0", _pos),
     "weblobs.hue_min": ("an integer hue 0..179", _hue),
     "weblobs.hue_max": ("an integer hue 0..179", _hue),
     "weblobs.saturation_min": ("an integer 0..255", _byte),
@@ -198,6 +209,8 @@ _CHECKS: dict[str, tuple[str, Callable[[float], bool]]] = {
     "idiotypic.k3": ("a number in [0, 1)", lambda x: 0 <= x < 1),
     "idiotypic.c_min": ("a number > 0", _pos),
     "selection.tie_tolerance": ("a number >= 0", _nonneg),
+    "selection.min_score": ("a score >= 0", _nonneg),
+    "reinforcement.restore": ("a fraction in [0, 1]", lambda x: 0 <= x <= 1),
     "ltl.rho": ("a number >= 0", _nonneg),
     "ltl.unseen_penalty": ("a number <= 0", lambda x: x <= 0),
     "ltl.elite": ("an integer >= 0", _nonneg),
@@ -252,6 +265,10 @@ _RELATIONS: list[tuple[str, Callable[[dict[str, dict[str, Any]]], bool], str]] =
 ]
 
 
+#: The annotation (a string under ``from __future__ import annotations``) of a field -> its type.
+_TYPES: dict[Any, type] = {int: int, "int": int, bool: bool, "bool": bool, str: str, "str": str}
+
+
 def _key_lines(text: str) -> dict[str, int]:
     """Line number (1-based) of every ``[section]`` and ``section.key`` in a TOML text."""
     lines: dict[str, int] = {}
@@ -287,7 +304,15 @@ def _parse(path: Path) -> tuple[dict[str, Any], dict[str, int]]:
     return data, _key_lines(text)
 
 
-def _typed(value: Any, want: type, key: str, where: str) -> float | int:
+def _typed(value: Any, want: type, key: str, where: str) -> float | int | bool | str:
+    if want is bool:
+        if not isinstance(value, bool):
+            raise ParamsError(f"{where}: {key} must be true or false, got {value!r}")
+        return value
+    if want is str:
+        if not isinstance(value, str):
+            raise ParamsError(f"{where}: {key} must be a string, got {value!r}")
+        return value
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         kind = "an integer" if want is int else "a number"
         raise ParamsError(f"{where}: {key} must be {kind}, got {value!r}")
@@ -321,7 +346,7 @@ def _overlay(
                     f'{kwhere}: unknown parameter "{name}" (known in [{section}]: '
                     f"{', '.join(fields)})"
                 )
-            want = int if fields[key] in (int, "int") else float
+            want = _TYPES.get(fields[key], float)
             v = _typed(value, want, name, kwhere)
             check = _CHECKS.get(name)
             if check is not None and not check[1](v):

@@ -27,7 +27,6 @@ from . import genome as genome_mod
 from . import loop
 from . import params as params_mod
 from .network import IDIOTYPIC, MODES
-from .sensing import Sensors
 
 PLATFORMS = {"pioneer": PioneerRobot, "epuck": EpuckRobot}
 EXIT_USER_ERROR = 2
@@ -67,12 +66,12 @@ def run(
     params: params_mod.Params | str | Path | None = None,
     log: str | Path | TextIO | None = None,
     max_cycles: int = 0,
-    trace: Callable[[Sensors], None] | None = None,
+    trace: Callable[[loop.Cycle], None] | None = None,
 ) -> loop.Outcome:
     """Run the STL loop on ``platform`` for one episode and return its outcome.
 
     Give an open ``client`` (e.g. over ``InProcessTransport``) or let this connect to
-    ``connect`` (a Zenoh endpoint). ``trace(sensors)`` sees every executed cycle (e.g. a
+    ``connect`` (a Zenoh endpoint). ``trace(cycle)`` sees every executed cycle (e.g. a
     :class:`~zenstage.client.stl.loop.PoseTrail`). Raises GenomeError/ParamsError for bad files,
     PlatformError for a robot that lacks the platform's devices, PlayerError for transport
     trouble.

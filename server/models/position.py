@@ -137,6 +137,7 @@ class PositionArray:
         self.odom_err = np.zeros((n, 3))
         self.stall = np.zeros(n, dtype=bool)
         self.collisions = np.zeros(n, dtype=np.int64)
+        self.stall_steps = np.zeros(n, dtype=np.int64)  # steps the current stall has lasted
         self.encoders = np.zeros((n, 2))  # wheel positions (steps), diffwheels models only
         self.wheel_cmd = np.zeros((n, 2))  # commanded wheel speeds (steps/s)
         self._wheeled = [i for i, m in enumerate(models) if m.wheels is not None]
@@ -157,6 +158,7 @@ class PositionArray:
         self.est[:] = poses
         self.stall[:] = False
         self.collisions[:] = 0
+        self.stall_steps[:] = 0
         self.encoders[:] = 0.0
         self.wheel_cmd[:] = 0.0
 

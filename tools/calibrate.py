@@ -1,0 +1,384 @@
+"""``zenstage calibrate``: choose the Pioneer-side constants on calibration worlds, by evidence.
+
+    zenstage calibrate [--runs 20] [--genome FILE] [--out results/calibration] [--seed 1000]
+                       [--step NAME ...] [--workers K | --scheduler tcp://HOST:8786]
+    zenstage calibrate --make-worlds
+
+The transfer paper tuned its Pioneer "by empirical observation of navigation through cluttered
+environments". zenstage does the same, in the open and never on the test worlds S1-S3: the
+Pioneer runs the STL controller (both modes, in-process, the same trajectories as over Zenoh)
+in ``worlds/calibration/training-pioneer.world`` (the e-puck's training world at the Pioneer's
+scale) and ``worlds/calibration/clutter.world`` (three cluttered rooms), from pair seeds drawn
+from ``--seed`` (1000: apart from the experiment's 0).
+
+The choices are made one after another (``STEPS``). A step tries each of its candidates on top
+of what the steps before it chose, starting from the paper's reading of everything; the
+candidate whose runs reach the goal most often (both modes and both worlds counted alike; ties
+go to the lower mean task time) is kept. ``OUT/runs.jsonl`` holds every run (with its
+diagnostics: ``zenstage analyze OUT``), ``OUT/calibration.md`` the table of every candidate and
+the choices, and ``OUT/<step>-<candidate>.toml`` each candidate's parameters. The last line
+says whether ``client/stl/defaults.toml`` holds the choices. The same command resumes an
+interrupted calibration. Before the steps, the e-puck runs its own training world with the
+defaults: the mark the Pioneer's scaled-world success is compared with.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..client.stl import genome as genome_mod
+from ..client.stl import params as params_mod
+from ..client.stl.network import IDIOTYPIC, RL
+from . import worldgen
+from .evolve import make_executor
+from .experiment import GENOME, RUNS_FILE, _shown, append, pair_seed, read_done, run_job
+
+CALIBRATION = worldgen.WORLDS / "calibration"
+#: The Pioneer's calibration worlds (short name -> file).
+WORLDS = {
+    "training-pioneer": CALIBRATION / "training-pioneer.world",
+    "clutter": CALIBRATION / "clutter.world",
+}
+#: The e-puck's own world, run once with the defaults as the mark to compare with.
+EPUCK_WORLD = ("training", worldgen.TRAINING)
+MODES = (IDIOTYPIC, RL)
+REPORT_FILE = "calibration.md"
+EXIT_USER_ERROR = 2
+EXIT_INTERRUPTED = 130
+
+
+class CalibrateError(ValueError):
+    """A bad option or file: one line for the user."""
+
+
+@dataclass(frozen=True)
+class Candidate:
+    name: str
+    values: dict  # section -> key -> value, written over what earlier steps chose
+
+
+@dataclass(frozen=True)
+class Step:
+    name: str
+    question: str
+    candidates: tuple[Candidate, ...]
+
+
+def _similar(tau: float) -> Candidate:
+    return Candidate(
+        f"similar-tau{tau:g}", {"pioneer": {"kinematics": "similar", "similarity_tau": tau}}
+    )
+
+
+#: The paper's reading of every knob the steps turn (the start of the first step).
+PAPER = {
+    "pioneer": {"hull_relative": False, "stall_is_collision": False, "kinematics": "paper"},
+    "selection": {"min_score": 0.0, "keep_current": False},
+    "reinforcement": {"restore": 0.0},
+}
+STEPS = (
+    Step(
+        "sensing",
+        "what the sonars read (blocks 4 and 7): raw ranges, ranges from the hull, and a stall "
+        "read as a collision",
+        (
+            Candidate("paper", {"pioneer": {"hull_relative": False, "stall_is_collision": False}}),
+            Candidate("hull", {"pioneer": {"hull_relative": True, "stall_is_collision": False}}),
+            Candidate(
+                "hull+stall", {"pioneer": {"hull_relative": True, "stall_is_collision": True}}
+            ),
+        ),
+    ),
+    Step(
+        "selection",
+        "whether an antibody that scores about 0 for the antigen may run, ties keep the "
+        "running antibody, and an exhausted antigen's scores are restored",
+        (
+            Candidate(
+                "spec",
+                {
+                    "selection": {"min_score": 0.0, "keep_current": False},
+                    "reinforcement": {"restore": 0.0},
+                },
+            ),
+            Candidate(
+                "gated",
+                {
+                    "selection": {"min_score": 1.0, "keep_current": True},
+                    "reinforcement": {"restore": 0.5},
+                },
+            ),
+        ),
+    ),
+    Step(
+        "kinematics",
+        "the paper's eq. (2)/(3), or the e-puck scaled by k = 6.3 and slowed by tau",
+        (
+            Candidate("paper", {"pioneer": {"kinematics": "paper"}}),
+            _similar(1.5),
+            _similar(2.0),
+            _similar(3.0),
+        ),
+    ),
+)
+
+
+def merged(base: dict, over: dict) -> dict:
+    out = {s: dict(v) for s, v in base.items()}
+    for s, v in over.items():
+        out.setdefault(s, {}).update(v)
+    return out
+
+
+def _toml_value(v: bool | int | float | str) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return json.dumps(v)
+    return repr(v)
+
+
+def toml_text(values: dict) -> str:
+    """A parameter file holding ``values`` (sections of keys)."""
+    lines = []
+    for section in sorted(values):
+        lines.append(f"[{section}]")
+        lines += [f"{k} = {_toml_value(values[section][k])}" for k in sorted(values[section])]
+        lines.append("")
+    return "\n".join(lines)
+
+
+def _jobs(world: str, file: Path, platform: str, genome: str, params: str, args) -> list[dict]:
+    jobs = []
+    for k in range(args.runs):
+        seed = pair_seed(args.seed, world, k)
+        for mode in MODES:
+            jobs.append(
+                {
+                    "world": world,
+                    "world_file": _shown(file),
+                    "platform": platform,
+                    "mode": mode,
+                    "run": k,
+                    "seed": seed,
+                    "genome": genome,
+                    "limit": None,
+                    "params": params,
+                    "inprocess": True,
+                }
+            )
+    return jobs
+
+
+def _key(rec: dict) -> tuple:
+    return (
+        rec.get("step"),
+        rec.get("candidate"),
+        rec.get("params_sha"),
+        rec["world"],
+        rec["mode"],
+        int(rec["run"]),
+        int(rec["seed"]),
+        rec["genome"],
+    )
+
+
+def score(rs: list[dict]) -> tuple[int, float]:
+    """Goals (more is better) and mean task time (less is better) of a candidate's runs."""
+    return sum(r["outcome"] == "goal" for r in rs), float(np.mean([r["t"] for r in rs]))
+
+
+def _cell(rs: list[dict]) -> str:
+    if not rs:
+        return "–"
+    g = sum(r["outcome"] == "goal" for r in rs)
+    t = np.mean([r["t"] for r in rs])
+    c = np.mean([r["c"] for r in rs])
+    return f"{g}/{len(rs)}, {t:.0f} s, {c:.1f} c"
+
+
+class Calibration:
+    """Runs the steps, keeps every record, remembers the choices."""
+
+    def __init__(self, args: argparse.Namespace, out: Path, executor) -> None:
+        self.args, self.out, self.executor = args, out, executor
+        self.runs_path = out / RUNS_FILE
+        self.done = {_key(r): r for r in read_done(self.runs_path)}
+        self.lines: list[str] = []
+        self.ran = 0
+
+    def _run(self, jobs: list[dict], tag: dict) -> list[dict]:
+        """Every job's record (from runs.jsonl when it is there already)."""
+        recs, todo = {}, []
+        for j in jobs:
+            k = _key({**j, **tag})
+            if k in self.done:
+                recs[k] = self.done[k]
+            else:
+                todo.append(j)
+        if todo:
+            from tqdm import tqdm
+
+            bar = tqdm(
+                total=len(todo),
+                unit="run",
+                file=sys.stderr,
+                mininterval=0.5,
+                desc=f"{tag['step']} {tag['candidate']}",
+                dynamic_ncols=True,
+            )
+            with open(self.runs_path, "a", encoding="utf-8") as fh:
+                for rec in self.executor.imap(run_job, todo):
+                    rec.update(tag)
+                    rec.pop("path", None)  # calibration keeps figures, not trails
+                    append(fh, rec)
+                    self.done[_key(rec)] = rec
+                    recs[_key(rec)] = rec
+                    self.ran += 1
+                    bar.update(1)
+            bar.close()
+        return [recs[_key({**j, **tag})] for j in jobs]
+
+    def _params_file(self, name: str, values: dict) -> tuple[str, str]:
+        text = toml_text(values)
+        path = self.out / f"{name}.toml"
+        path.write_text(text, encoding="utf-8")
+        params_mod.load(path)  # a candidate the loader refuses is a bug here, not a user error
+        return str(path), hashlib.sha256(text.encode()).hexdigest()[:16]
+
+    def reference(self, genome: str) -> list[dict]:
+        """The e-puck in its training world with the defaults (the mark to compare with)."""
+        name, file = EPUCK_WORLD
+        path, sha = self._params_file("reference-epuck", {})
+        recs = self._run(
+            _jobs(name, file, "epuck", genome, path, self.args),
+            {"step": "reference", "candidate": "epuck", "params_sha": sha},
+        )
+        self.lines += [
+            "## Reference: the e-puck in training.world (defaults)",
+            "",
+            "| mode | goals, mean t, mean c |",
+            "|---|---|",
+            *[f"| {m} | {_cell([r for r in recs if r['mode'] == m])} |" for m in MODES],
+            "",
+        ]
+        return recs
+
+    def step(self, step: Step, base: dict, genome: str) -> tuple[dict, Candidate]:
+        """Try each candidate of ``step`` on ``base``; returns the new base and the winner."""
+        rows, best = [], None
+        for cand in step.candidates:
+            values = merged(base, cand.values)
+            path, sha = self._params_file(f"{step.name}-{cand.name}", values)
+            tag = {"step": step.name, "candidate": cand.name, "params_sha": sha}
+            recs = []
+            for world, file in WORLDS.items():
+                recs += self._run(_jobs(world, file, "pioneer", genome, path, self.args), tag)
+            g, t = score(recs)
+            cells = [
+                _cell([r for r in recs if r["world"] == w and r["mode"] == m])
+                for w in WORLDS
+                for m in MODES
+            ]
+            rows.append((cand, g, t, cells))
+            if best is None or (g, -t) > (best[1], -best[2]):
+                best = (cand, g, t)
+        heads = [f"{w} {m}" for w in WORLDS for m in MODES]
+        self.lines += [
+            f"## Step {step.name}: {step.question}",
+            "",
+            "| candidate | goals | mean t (s) | " + " | ".join(heads) + " |",
+            "|---|---|---|" + "---|" * len(heads),
+        ]
+        for cand, g, t, cells in rows:
+            mark = " **(chosen)**" if cand is best[0] else ""
+            self.lines.append(f"| {cand.name}{mark} | {g} | {t:.0f} | " + " | ".join(cells) + " |")
+        self.lines.append("")
+        return merged(base, best[0].values), best[0]
+
+
+def defaults_disagree(chosen: dict) -> list[str]:
+    """The keys whose value in defaults.toml differs from the calibration's choice."""
+    d = params_mod.defaults()
+    out = []
+    for section, kv in chosen.items():
+        for k, v in kv.items():
+            have = getattr(getattr(d, section), k)
+            if have != v:
+                out.append(f"[{section}] {k} = {have!r} (calibration: {v!r})")
+    return out
+
+
+def main(args: argparse.Namespace) -> int:
+    """The ``zenstage calibrate`` entry (arguments from tools/cli.py)."""
+    if args.make_worlds:
+        for path in worldgen.write_all():
+            print(f"calibrate: wrote {path}")
+        return 0
+    genome = args.genome or str(GENOME)
+    out = Path(args.out)
+    try:
+        if args.runs < 1:
+            raise CalibrateError(f"--runs must be >= 1, got {args.runs}")
+        steps = [s for s in STEPS if not args.step or s.name in args.step]
+        unknown = set(args.step or ()) - {s.name for s in STEPS}
+        if unknown:
+            known = ", ".join(s.name for s in STEPS)
+            raise CalibrateError(f"--step {', '.join(sorted(unknown))}: unknown (known: {known})")
+        genome_mod.read(genome)
+        out.mkdir(parents=True, exist_ok=True)
+        executor = make_executor(args.workers, args.scheduler)
+    except (CalibrateError, genome_mod.GenomeError) as e:
+        print(f"zenstage calibrate: {e}", file=sys.stderr)
+        return EXIT_USER_ERROR
+    except OSError as e:
+        print(f"zenstage calibrate: {out}: {e.strerror or e}", file=sys.stderr)
+        return EXIT_USER_ERROR
+    cal = Calibration(args, out, executor)
+    cal.lines = [
+        "# Calibration of the Pioneer-side constants",
+        "",
+        f"`zenstage calibrate --runs {args.runs} --seed {args.seed} --genome {genome}`: "
+        f"{args.runs} pair seeds per world from seed {args.seed}, both modes, in "
+        + ", ".join(f"`{_shown(f)}`" for f in WORLDS.values())
+        + ". Each cell: goals / runs, mean task time (900 s for a fail), mean collisions.",
+        "",
+    ]
+    t0 = time.perf_counter()
+    base = dict(PAPER)
+    chosen: dict = {}
+    try:
+        cal.reference(genome)
+        for s in steps:
+            base, winner = cal.step(s, base, genome)
+            chosen = merged(chosen, winner.values)
+            print(f"calibrate: {s.name}: {winner.name}")
+    except KeyboardInterrupt:
+        print(
+            f"zenstage calibrate: interrupted; {cal.runs_path} keeps every finished run and the "
+            "same command runs the rest",
+            file=sys.stderr,
+        )
+        return EXIT_INTERRUPTED
+    finally:
+        executor.close()
+    disagree = defaults_disagree(chosen)
+    verdict = (
+        "client/stl/defaults.toml holds these choices."
+        if not disagree
+        else "client/stl/defaults.toml differs: " + "; ".join(disagree)
+    )
+    cal.lines += ["## Chosen", "", "```toml", toml_text(chosen).rstrip(), "```", "", verdict, ""]
+    report = out / REPORT_FILE
+    report.write_text("\n".join(cal.lines), encoding="utf-8")
+    print(f"calibrate: {cal.ran} runs in {time.perf_counter() - t0:.0f} s; wrote {report}")
+    print(f"calibrate: {verdict}")
+    return 0
