@@ -83,8 +83,41 @@ def test_next_generation_keeps_the_elite_and_the_population_size():
         robots.append(r)
     nxt = evolve.next_generation(robots, p, 0.05, rng)
     assert len(nxt) == 6
-    assert nxt[0] is robots[0]  # the fittest: least t + rho c
+    # the fittest (least t + rho c) passes unchanged, due to run again (its figures averaged)
+    assert nxt[0].behaviours == robots[0].behaviours and nxt[0].task_time == 100.0
+    assert nxt[0].due and not nxt[0].evaluated and robots[0].evaluated
     assert all(not r.evaluated for r in nxt[1:])
+
+
+def test_an_elite_keeps_the_mean_of_its_evaluations():
+    r = evolve.Robot([])
+    row = evolve.behaviour_row(_b(0, 2, 100))
+    res = {"behaviours": [row], "replacements": 1}
+    r.absorb(
+        {
+            **res,
+            "task_time": 100.0,
+            "collisions": 2,
+            "status": "goal",
+            "progress": 1.0,
+            "selection": 100.0,
+        }
+    )
+    assert (r.task_time, r.status, r.evaluations) == (100.0, "goal", 1)
+    r.due = True
+    r.absorb(
+        {
+            **res,
+            "task_time": 450.0,
+            "collisions": 0,
+            "status": "timeout",
+            "progress": 0.5,
+            "selection": 675.0,
+        }
+    )
+    assert r.evaluations == 2 and not r.due and r.status == "timeout"
+    assert (r.task_time, r.collisions, r.selection) == (275.0, 1.0, 387.5)
+    assert r.cost(1.0) == pytest.approx(388.5) and r.replacements == 2
 
 
 def test_a_time_out_scores_the_limit_plus_the_route_it_did_not_cover():

@@ -1,7 +1,7 @@
 """``zenstage calibrate``: choose the Pioneer-side constants on calibration worlds, by evidence.
 
     zenstage calibrate [--runs 20] [--genome FILE] [--out results/calibration] [--seed 1000]
-                       [--step NAME ...] [--workers K | --scheduler tcp://HOST:8786]
+                       [--step NAME ...] [--limit S] [--workers K | --scheduler tcp://HOST:8786]
     zenstage calibrate --make-worlds
 
 The transfer paper tuned its Pioneer "by empirical observation of navigation through cluttered
@@ -170,7 +170,7 @@ def _jobs(world: str, file: Path, platform: str, genome: str, params: str, args)
                     "run": k,
                     "seed": seed,
                     "genome": genome,
-                    "limit": None,
+                    "limit": args.limit,
                     "params": params,
                     "inprocess": True,
                 }
@@ -305,6 +305,17 @@ class Calibration:
         return merged(base, best[0].values), best[0]
 
 
+def _defaults_for(step: Step) -> dict:
+    """defaults.toml's values of the keys ``step`` turns."""
+    d = params_mod.defaults()
+    out: dict = {}
+    for cand in step.candidates:
+        for section, kv in cand.values.items():
+            for k in kv:
+                out.setdefault(section, {})[k] = getattr(getattr(d, section), k)
+    return out
+
+
 def defaults_disagree(chosen: dict) -> list[str]:
     """The keys whose value in defaults.toml differs from the calibration's choice."""
     d = params_mod.defaults()
@@ -328,6 +339,8 @@ def main(args: argparse.Namespace) -> int:
     try:
         if args.runs < 1:
             raise CalibrateError(f"--runs must be >= 1, got {args.runs}")
+        if args.limit is not None and not args.limit > 0:
+            raise CalibrateError(f"--limit must be > 0 s, got {args.limit}")
         steps = [s for s in STEPS if not args.step or s.name in args.step]
         unknown = set(args.step or ()) - {s.name for s in STEPS}
         if unknown:
@@ -346,7 +359,9 @@ def main(args: argparse.Namespace) -> int:
     cal.lines = [
         "# Calibration of the Pioneer-side constants",
         "",
-        f"`zenstage calibrate --runs {args.runs} --seed {args.seed} --genome {genome}`: "
+        f"`zenstage calibrate --runs {args.runs} --seed {args.seed} --genome {genome}"
+        + (f" --limit {args.limit:g}" if args.limit is not None else "")
+        + "`: "
         f"{args.runs} pair seeds per world from seed {args.seed}, both modes, in "
         + ", ".join(f"`{_shown(f)}`" for f in WORLDS.values())
         + ". Each cell: goals / runs, mean task time (900 s for a fail), mean collisions.",
@@ -357,7 +372,10 @@ def main(args: argparse.Namespace) -> int:
     chosen: dict = {}
     try:
         cal.reference(genome)
-        for s in steps:
+        for s in STEPS:
+            if s not in steps:  # a step not run keeps what defaults.toml says
+                base = merged(base, _defaults_for(s))
+                continue
             base, winner = cal.step(s, base, genome)
             chosen = merged(chosen, winner.values)
             print(f"calibrate: {s.name}: {winner.name}")

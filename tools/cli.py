@@ -301,6 +301,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--out", default="results/calibration", help="directory for its records")
     c.add_argument("--seed", type=int, default=1000, help="seed of every pair seed")
     c.add_argument("--step", action="append", help="only this step (repeatable)")
+    c.add_argument("--limit", type=float, help="fail limit in s (default: the worlds' 900 s)")
     c.add_argument("--make-worlds", action="store_true", help="rewrite the derived worlds, stop")
     _add_run_options(c)
     c.set_defaults(func=cmd_calibrate)

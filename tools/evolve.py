@@ -95,10 +95,33 @@ class Robot:
     progress: float = 0.0  # fraction of the route to the goal covered at best (1 at the goal)
     #: the mean selection time of its runs (one per training world), if it ran in several
     selection: float | None = None
+    #: evaluations averaged into the figures above (an elite runs again each generation)
+    evaluations: int = 0
+    #: an elite carried into a new generation, waiting for its next evaluation
+    due: bool = False
 
     @property
     def evaluated(self) -> bool:
-        return self.task_time is not None
+        return self.task_time is not None and not self.due
+
+    def absorb(self, res: dict) -> None:
+        """Take an evaluation's result: its final behaviours, and the mean of its figures over
+        every evaluation so far (a robot that keeps its place must keep being good)."""
+        n = self.evaluations
+        self.behaviours = [row_behaviour(r) for r in res["behaviours"]]
+
+        def mean(old: float | None, new: float) -> float:
+            return new if n == 0 or old is None else (old * n + new) / (n + 1)
+
+        self.task_time = round(mean(self.task_time, res["task_time"]), 3)
+        self.collisions = round(mean(self.collisions, res["collisions"]), 3)
+        self.progress = round(mean(self.progress, res["progress"]), 4)
+        self.selection = round(mean(self.selection, res["selection"]), 3)
+        reached = res["status"] == "goal" and (n == 0 or self.status == "goal")
+        self.status = "goal" if reached else (res["status"] if res["status"] != "goal" else "mixed")
+        self.replacements += res["replacements"]
+        self.evaluations = n + 1
+        self.due = False
 
     def selection_time(self) -> float:
         """The task time eq. (1) sees: t, or for a time-out t (2 - progress) (chosen).
@@ -125,6 +148,8 @@ class Robot:
             "replacements": self.replacements,
             "progress": self.progress,
             "selection": self.selection,
+            "evaluations": self.evaluations,
+            "due": self.due,
         }
 
     @classmethod
@@ -136,7 +161,9 @@ class Robot:
             d["status"],
             d["replacements"],
             d["progress"],
-            d.get("selection"),
+            d["selection"],
+            d["evaluations"],
+            d["due"],
         )
 
 
@@ -225,7 +252,10 @@ def next_generation(
     costs = [r.cost(rho) for r in robots]
     mu = relative_fitness([r.selection_time() for r in robots], [r.collisions for r in robots], rho)
     order = sorted(range(len(robots)), key=lambda k: (costs[k], k))
-    out = [robots[k] for k in order[: min(p.ltl.elite, len(robots))]]
+    out = [
+        dataclasses.replace(robots[k], due=p.ltl.reevaluate_elite)
+        for k in order[: min(p.ltl.elite, len(robots))]
+    ]
     lim = genome_mod.limits(p)
     while len(out) < len(robots):
         i = roulette(mu, rng)
@@ -611,7 +641,7 @@ def _close_generation(q: Population, s: Settings, p: params_mod.Params) -> None:
     cost = best.cost(rho)
     if cost < q.best_cost - 1e-9:
         q.best_cost, q.stall = cost, 0
-    else:
+    elif best.status == "goal":  # convergence counts only once the best reaches the goal
         q.stall += 1
     q.history.append(
         {
@@ -646,15 +676,7 @@ def evolve(
         tasks = _tasks(s, pops)
         for res in executor.imap(evaluate, tasks):
             qi, k = res["key"]
-            pops[qi].robots[k] = Robot(
-                [row_behaviour(r) for r in res["behaviours"]],
-                res["task_time"],
-                res["collisions"],
-                res["status"],
-                res["replacements"],
-                res["progress"],
-                res["selection"],
-            )
+            pops[qi].robots[k].absorb(res)
             n_eval += 1
             if progress is not None:
                 progress({"result": res, "populations": pops, "evaluations": n_eval})
@@ -775,7 +797,8 @@ def _progress(bar, s: Settings, p: params_mod.Params) -> Callable[[dict], None]:
             bar.update(1)
         active = [q for q in pops if not q.done]
         # the bar's total: done, plus at most what the active populations have left
-        bred = s.size - min(p.ltl.elite, s.size)  # evaluations a later generation needs
+        kept = 0 if p.ltl.reevaluate_elite else min(p.ltl.elite, s.size)
+        bred = s.size - kept  # evaluations a later generation needs
         bar.total = bar.n + sum(
             sum(not r.evaluated for r in q.robots)
             + (p.ltl.max_generations - q.generation - 1) * bred

@@ -155,7 +155,7 @@ class Network:
     def eligible(self, j: int) -> list[int]:
         """The antibodies that may run for antigen j: score_ij >= min_score (all if none is)."""
         floor = self.min_score
-        return [i for i, row in enumerate(self.scores) if row[j] >= floor]
+        return [i for i, row in enumerate(self.scores) if row[j] >= floor] or list(range(self.n))
 
     def replace(self, i: int, j: int, behaviour: Behaviour) -> None:
         """Antibody i's behaviour for antigen j becomes ``behaviour``, scored its own score.

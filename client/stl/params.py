@@ -115,6 +115,7 @@ class Ltl:
     replace_below: float
     unseen_penalty: float
     elite: int
+    reevaluate_elite: bool
     stall_generations: int
     max_generations: int
     time_limit_s: float
