@@ -1,0 +1,125 @@
+"""Calibration: the derived worlds, a small real ``zenstage calibrate``, ``zenstage analyze``."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from conftest import WORLDS, run_cli
+from zenstage.server import world as world_mod
+from zenstage.tools import calibrate, worldgen
+from zenstage.tools.route import Route
+
+
+def test_derived_worlds_are_what_worldgen_makes():
+    for path, text in worldgen.derived().items():
+        assert path.read_text(encoding="utf-8") == text, (
+            f"{path}: run zenstage calibrate --make-worlds"
+        )
+
+
+def test_the_mirror_world_is_the_training_world_the_other_way_round():
+    a = world_mod.load(str(WORLDS / "training.world"), 0)
+    b = world_mod.load(str(WORLDS / "training-mirror.world"), 0)
+    ra, rb = Route(a), Route(b)
+    xa, ya = a.poses[0, :2]
+    xb, yb = b.poses[0, :2]
+    assert xb == pytest.approx(1.5 - xa) and yb == pytest.approx(ya)
+    # the same way to the goal, mirrored: the route lengths agree to a grid cell or two
+    assert rb.remaining(xb, yb) == pytest.approx(ra.remaining(xa, ya), abs=0.06)
+    assert rb.remaining(1.5 - 1.25, 0.75) == pytest.approx(ra.remaining(1.25, 0.75), abs=0.06)
+
+
+def test_the_pioneer_training_world_is_the_training_world_at_scale_k():
+    a = world_mod.load(str(WORLDS / "training.world"), 0)
+    p = world_mod.load(str(WORLDS / "calibration" / "training-pioneer.world"), 0)
+    k = worldgen.PIONEER_SCALE
+    assert tuple(p.poses[0]) == pytest.approx((a.poses[0, 0] * k, a.poses[0, 1] * k, a.poses[0, 2]))
+    bx, by = (b - c for b, c in zip(p.bounds()[2:], p.bounds()[:2], strict=True))
+    ax, ay = (b - c for b, c in zip(a.bounds()[2:], a.bounds()[:2], strict=True))
+    assert bx == pytest.approx(ax * k, rel=0.02) and by == pytest.approx(ay * k, rel=0.02)
+    assert list(p.robots) == ["r0"] and p.robots["r0"].entity.declared == "p3dx"
+
+
+@pytest.fixture(scope="module")
+def small_calibration(tmp_path_factory):
+    out = tmp_path_factory.mktemp("cal")
+    args = ["calibrate", "--runs", "1", "--limit", "15", "--step", "sensing", "--out", str(out)]
+    r = run_cli(*args, "--workers", "1", timeout=300)
+    return out, r, args
+
+
+def test_a_small_calibration_runs_every_candidate_and_says_what_it_chose(small_calibration):
+    out, r, _ = small_calibration
+    assert r.returncode == 0, r.stderr
+    recs = [json.loads(ln) for ln in (out / "runs.jsonl").read_text().splitlines()]
+    # the e-puck's reference (2 modes) + 3 sensing candidates x 2 worlds x 2 modes
+    assert len(recs) == 2 + 3 * 2 * 2
+    assert {(r["step"], r["candidate"]) for r in recs} == {
+        ("reference", "epuck"),
+        ("sensing", "paper"),
+        ("sensing", "hull"),
+        ("sensing", "hull+stall"),
+    }
+    assert all("diag" in r and 0.0 <= r["progress"] <= 1.0 for r in recs)
+    assert all(r["limit"] == 15 and r["t"] <= 15.0 for r in recs)
+    md = (out / "calibration.md").read_text()
+    assert "## Step sensing" in md and "**(chosen)**" in md and "## Chosen" in md
+    assert "calibrate: sensing: " in r.stdout
+    assert "defaults.toml" in r.stdout.splitlines()[-1]
+    for cand in ("sensing-paper", "sensing-hull", "sensing-hull+stall"):
+        assert (out / f"{cand}.toml").exists()
+
+
+def test_the_same_calibration_again_runs_nothing(small_calibration):
+    out, _, args = small_calibration
+    r = run_cli(*args, "--workers", "1", timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert "calibrate: 0 runs" in r.stdout
+    assert len((out / "runs.jsonl").read_text().splitlines()) == 14
+
+
+def test_analyze_prints_the_diagnostics_per_world_and_mode(small_calibration):
+    out, _, _ = small_calibration
+    r = run_cli("analyze", str(out / "runs.jsonl"))
+    assert r.returncode == 0, r.stderr
+    for world in ("training-pioneer", "clutter", "training"):
+        assert f"| {world} | idiotypic |" in r.stdout and f"| {world} | rl |" in r.stdout
+    assert "switches/min" in r.stdout and "obst R" in r.stdout
+
+
+def test_analyze_bad_input_is_one_line(tmp_path):
+    r = run_cli("analyze", str(tmp_path / "none.jsonl"))
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "no such file" in r.stderr
+    bad = tmp_path / "bad.jsonl"
+    bad.write_text('{"world": "s1", "mode": "rl", "outcome": "goal"}\nnot json\n{}\n')
+    r = run_cli("analyze", str(bad))
+    assert r.returncode == 2 and f"{bad}:2: not a JSON run record" in r.stderr
+    assert "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--runs", "0"], "--runs must be >= 1"),
+        (["--limit", "-3"], "--limit must be > 0 s"),
+        (["--step", "nonsense"], "--step nonsense: unknown"),
+        (["--genome", "missing.txt"], "missing.txt: no such file"),
+    ],
+)
+def test_calibrate_bad_options_are_one_line(tmp_path, args, message):
+    r = run_cli("calibrate", "--out", str(tmp_path / "c"), *args, timeout=60)
+    assert r.returncode == 2 and message in r.stderr and "Traceback" not in r.stderr
+
+
+def test_every_step_starts_from_the_papers_reading():
+    keys = {
+        (s, k)
+        for st in calibrate.STEPS
+        for c in st.candidates
+        for s, kv in c.values.items()
+        for k in kv
+    }
+    assert keys <= {(s, k) for s, kv in calibrate.PAPER.items() for k in kv} | {
+        ("pioneer", "similarity_tau")
+    }
