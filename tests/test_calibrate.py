@@ -113,6 +113,8 @@ def test_calibrate_bad_options_are_one_line(tmp_path, args, message):
 
 
 def test_every_step_starts_from_the_papers_reading():
+    # each knob a step turns starts at the paper's reading, except the network's constants,
+    # which the paper does not give (they start at defaults.toml's)
     keys = {
         (s, k)
         for st in calibrate.STEPS
@@ -120,6 +122,5 @@ def test_every_step_starts_from_the_papers_reading():
         for s, kv in c.values.items()
         for k in kv
     }
-    assert keys <= {(s, k) for s, kv in calibrate.PAPER.items() for k in kv} | {
-        ("pioneer", "similarity_tau")
-    }
+    paper = {(s, k) for s, kv in calibrate.PAPER.items() for k in kv}
+    assert keys - paper == {("pioneer", "similarity_tau"), ("idiotypic", "k1"), ("idiotypic", "b")}

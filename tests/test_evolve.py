@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import signal
 import subprocess
@@ -20,7 +21,7 @@ from zenstage.tools.route import Route
 
 TRAINING = str(WORLDS / "training.world")
 #: A short evaluation limit keeps the small evolutions of these tests to seconds.
-SHORT = "[ltl]\ntime_limit_s = 40.0\nmax_generations = 3\nstall_generations = 3\n"
+SHORT = "[ltl]\ntime_limit_s = 40.0\nmax_generations = 3\n"
 SMALL = ["--populations", "2", "--size", "4", "--mutation", "0.05", "--seed", "3"]
 
 
@@ -122,8 +123,9 @@ def test_an_elite_keeps_the_mean_of_its_evaluations():
 
 def test_a_time_out_scores_the_limit_plus_the_route_it_did_not_cover():
     r = evolve.Robot([], task_time=600.0, collisions=2, status="timeout", progress=0.75)
-    assert r.selection_time() == pytest.approx(600.0 * 1.25)
-    assert r.cost(1.0) == pytest.approx(752.0)
+    w = params_mod.defaults().ltl.timeout_weight
+    assert r.selection_time() == pytest.approx(600.0 * math.exp(w * 0.25))
+    assert r.cost(1.0) == pytest.approx(600.0 * math.exp(w * 0.25) + 2.0)
     done = evolve.Robot([], task_time=599.0, collisions=0, status="goal", progress=1.0)
     assert done.cost(1.0) < evolve.Robot([], 600.0, 0, "timeout", progress=0.99).cost(1.0)
 

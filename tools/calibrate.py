@@ -70,6 +70,8 @@ class Step:
     name: str
     question: str
     candidates: tuple[Candidate, ...]
+    #: the modes the step's knobs act on (and its runs use)
+    modes: tuple[str, ...] = MODES
 
 
 def _similar(tau: float) -> Candidate:
@@ -80,10 +82,20 @@ def _similar(tau: float) -> Candidate:
 
 #: The paper's reading of every knob the steps turn (the start of the first step).
 PAPER = {
-    "pioneer": {"hull_relative": False, "stall_is_collision": False, "kinematics": "paper"},
+    "pioneer": {
+        "hull_relative": False,
+        "stall_is_collision": False,
+        "obstacle_m": 0.15,
+        "collision_m": 0.04,
+        "kinematics": "paper",
+    },
     "selection": {"min_score": 0.0, "keep_current": False},
     "reinforcement": {"restore": 0.0},
 }
+#: tau1 and tau2 of the e-puck (IR 250 and 2400: 2.90 and 0.43 cm from the sensor by Webots'
+#: table, 2.56 and 0.09 cm from the hull, the sensors sitting 3.4 mm inside it) times k = 6.3.
+SCALED_THRESHOLDS = {"obstacle_m": 0.16, "collision_m": 0.006}
+
 STEPS = (
     Step(
         "sensing",
@@ -95,6 +107,14 @@ STEPS = (
             Candidate(
                 "hull+stall", {"pioneer": {"hull_relative": True, "stall_is_collision": True}}
             ),
+        ),
+    ),
+    Step(
+        "thresholds",
+        "tau1 and tau2: the paper's 0.15 and 0.04 m, or the e-puck's scaled by k = 6.3",
+        (
+            Candidate("paper", {"pioneer": {"obstacle_m": 0.15, "collision_m": 0.04}}),
+            Candidate("scaled", {"pioneer": SCALED_THRESHOLDS}),
         ),
     ),
     Step(
@@ -126,7 +146,19 @@ STEPS = (
             _similar(1.5),
             _similar(2.0),
             _similar(3.0),
+            _similar(4.0),
         ),
+    ),
+    Step(
+        "network",
+        "the idiotypic constants k1 (stimulation) and b (concentration growth), which were "
+        "chosen on the e-puck; idiotypic runs only",
+        tuple(
+            Candidate(f"k1={k1:g},b={b:g}", {"idiotypic": {"k1": k1, "b": b}})
+            for k1 in (0.01, 0.05, 0.2)
+            for b in (0.0005, 0.002, 0.008)
+        ),
+        modes=(IDIOTYPIC,),
     ),
 )
 
@@ -156,11 +188,13 @@ def toml_text(values: dict) -> str:
     return "\n".join(lines)
 
 
-def _jobs(world: str, file: Path, platform: str, genome: str, params: str, args) -> list[dict]:
+def _jobs(
+    world: str, file: Path, platform: str, genome: str, params: str, args, modes=MODES
+) -> list[dict]:
     jobs = []
     for k in range(args.runs):
         seed = pair_seed(args.seed, world, k)
-        for mode in MODES:
+        for mode in modes:
             jobs.append(
                 {
                     "world": world,
@@ -281,17 +315,18 @@ class Calibration:
             tag = {"step": step.name, "candidate": cand.name, "params_sha": sha}
             recs = []
             for world, file in WORLDS.items():
-                recs += self._run(_jobs(world, file, "pioneer", genome, path, self.args), tag)
+                jobs = _jobs(world, file, "pioneer", genome, path, self.args, step.modes)
+                recs += self._run(jobs, tag)
             g, t = score(recs)
             cells = [
                 _cell([r for r in recs if r["world"] == w and r["mode"] == m])
                 for w in WORLDS
-                for m in MODES
+                for m in step.modes
             ]
             rows.append((cand, g, t, cells))
             if best is None or (g, -t) > (best[1], -best[2]):
                 best = (cand, g, t)
-        heads = [f"{w} {m}" for w in WORLDS for m in MODES]
+        heads = [f"{w} {m}" for w in WORLDS for m in step.modes]
         self.lines += [
             f"## Step {step.name}: {step.question}",
             "",

@@ -20,8 +20,10 @@ behaviour per antigen. A generation:
    behaviour, or, when both parents' behaviours have the same type T, their average (numeric
    attributes and score averaged, D from either); then each attribute is set to a random legal
    value with probability ``--mutation``;
-4. a population stops when its best robot has not improved for ``[ltl] stall_generations``
-   generations, or after ``[ltl] max_generations``.
+4. a population stops when its fittest robot has reached the goal in every world in each of
+   its last ``[ltl] converge_runs`` evaluations, or after ``[ltl] max_generations``; an attempt
+   that has not reached the goal within ``[ltl] restart_generations`` starts again from new
+   random robots.
 
 The fittest robot of each population becomes one set of the genetic sequence file, its header
 holding the task time and collisions of that robot's evaluation. Evaluations fan out to local
@@ -99,6 +101,8 @@ class Robot:
     evaluations: int = 0
     #: an elite carried into a new generation, waiting for its next evaluation
     due: bool = False
+    #: its evaluations in a row, the latest included, that reached the goal in every world
+    streak: int = 0
 
     @property
     def evaluated(self) -> bool:
@@ -121,19 +125,21 @@ class Robot:
         self.status = "goal" if reached else (res["status"] if res["status"] != "goal" else "mixed")
         self.replacements += res["replacements"]
         self.evaluations = n + 1
+        self.streak = self.streak + 1 if res["status"] == "goal" else 0
         self.due = False
 
     def selection_time(self) -> float:
-        """The task time eq. (1) sees: t, or for a time-out t (2 - progress) (chosen).
+        """The task time eq. (1) sees: t, or for a time-out t exp(w (1 - progress)) (chosen).
 
         A time-out scores the time limit [spec]; zenstage adds the part of the route it did
         not cover, so the GA can tell a robot four doors along from one that never left the
         first room. Any robot that reaches the goal beats any that does not. A robot evaluated
-        in several worlds scores the mean of this over its runs.
+        in several worlds scores the mean of this over its runs (``selection``).
         """
         if self.selection is not None:
             return float(self.selection)
-        return run_selection_time(float(self.task_time), self.status, self.progress)
+        w = params_mod.defaults().ltl.timeout_weight
+        return run_selection_time(float(self.task_time), self.status, self.progress, w)
 
     def cost(self, rho: float) -> float:
         """t + rho c, eq. (1)'s denominator term (t the selection time): lower is fitter."""
@@ -150,6 +156,7 @@ class Robot:
             "selection": self.selection,
             "evaluations": self.evaluations,
             "due": self.due,
+            "streak": self.streak,
         }
 
     @classmethod
@@ -164,12 +171,19 @@ class Robot:
             d["selection"],
             d["evaluations"],
             d["due"],
+            d["streak"],
         )
 
 
-def run_selection_time(t: float, status: str, progress: float) -> float:
-    """One run's selection time: t at the goal, else t (2 - progress) (see Robot)."""
-    return t if status == "goal" else t * (2.0 - progress)
+def run_selection_time(t: float, status: str, progress: float, weight: float) -> float:
+    """One run's selection time: t at the goal, else t exp(weight (1 - progress)).
+
+    Roulette-wheel selection on eq. (1)'s mu = 1 / cost is only as sharp as the costs are
+    spread: with t (2 - progress) every time-out cost 1 to 2 times the limit, and the GA could
+    hardly tell a robot three doors along from one that never left the first room. With
+    ``[ltl] timeout_weight`` w each tenth of the route covered divides the cost by e^(w / 10).
+    """
+    return t if status == "goal" else t * math.exp(weight * (1.0 - progress))
 
 
 def behaviour_row(b: Behaviour) -> list:
@@ -317,6 +331,7 @@ def evaluate(task: dict) -> dict:
     """
     worlds = list(task["worlds"])
     seed = int(task["seed"])
+    weight = _world_and_params(worlds[0], task.get("params"))[2].ltl.timeout_weight
     if seed % 2:
         worlds.reverse()
     behaviours = [row_behaviour(r) for r in task["behaviours"]]
@@ -338,7 +353,11 @@ def evaluate(task: dict) -> dict:
         "replacements": sum(r["replacements"] for r in runs),
         "progress": round(sum(r["progress"] for r in runs) / k, 4),
         "selection": round(
-            sum(run_selection_time(r["task_time"], r["status"], r["progress"]) for r in runs) / k,
+            sum(
+                run_selection_time(r["task_time"], r["status"], r["progress"], weight)
+                for r in runs
+            )
+            / k,
             3,
         ),
         "runs": runs,
@@ -490,8 +509,11 @@ class Population:
     rng: np.random.Generator
     robots: list[Robot]
     generation: int = 0
-    best_cost: float = math.inf
-    stall: int = 0
+    #: the generation the current attempt began (a restart begins a new one)
+    start: int = 0
+    #: a robot of the current attempt has reached the goal in every world
+    found: bool = False
+    restarts: int = 0
     done: bool = False
     history: list[dict] = field(default_factory=list)  # per generation: best, mean fitness
 
@@ -501,8 +523,9 @@ class Population:
             "rng": self.rng.bit_generator.state,
             "robots": [r.to_json() for r in self.robots],
             "generation": self.generation,
-            "best_cost": self.best_cost if math.isfinite(self.best_cost) else None,
-            "stall": self.stall,
+            "start": self.start,
+            "found": self.found,
+            "restarts": self.restarts,
             "done": self.done,
             "history": self.history,
         }
@@ -516,8 +539,9 @@ class Population:
             rng,
             [Robot.from_json(r) for r in d["robots"]],
             d["generation"],
-            math.inf if d["best_cost"] is None else d["best_cost"],
-            d["stall"],
+            d["start"],
+            d["found"],
+            d["restarts"],
             d["done"],
             d["history"],
         )
@@ -634,15 +658,19 @@ def _tasks(s: Settings, pops: list[Population]) -> list[dict]:
 
 
 def _close_generation(q: Population, s: Settings, p: params_mod.Params) -> None:
-    """Record generation q.generation, decide whether q stops, else breed the next one."""
+    """Record generation q.generation, decide whether q stops or restarts, else breed on.
+
+    A population converges when its fittest robot has reached the goal in every world in each
+    of its last ``[ltl] converge_runs`` evaluations (an elite runs again every generation, so
+    this takes that many generations of staying on top). An attempt in which no robot has
+    reached the goal in every world after ``[ltl] restart_generations`` generations starts
+    again from new random robots (drawn from the population's own generator, so the
+    populations still never mix). ``[ltl] max_generations`` ends it in any case.
+    """
     rho = p.ltl.rho
     fits = [fitness(r, rho) for r in q.robots]
     best = q.fittest(rho)
-    cost = best.cost(rho)
-    if cost < q.best_cost - 1e-9:
-        q.best_cost, q.stall = cost, 0
-    elif best.status == "goal":  # convergence counts only once the best reaches the goal
-        q.stall += 1
+    q.found = q.found or any(r.status == "goal" for r in q.robots)
     q.history.append(
         {
             "generation": q.generation,
@@ -650,14 +678,21 @@ def _close_generation(q: Population, s: Settings, p: params_mod.Params) -> None:
             "mean": float(np.mean(fits)),
             "best_t": best.task_time,
             "best_c": best.collisions,
+            "best_streak": best.streak,
             "goals": sum(r.status == "goal" for r in q.robots),
+            "restarts": q.restarts,
         }
     )
-    if q.stall >= p.ltl.stall_generations or q.generation + 1 >= p.ltl.max_generations:
+    ltl = p.ltl
+    if best.streak >= ltl.converge_runs or q.generation + 1 >= ltl.max_generations:
         q.done = True
         return
-    q.robots = next_generation(q.robots, p, s.mutation, q.rng)
     q.generation += 1
+    if not q.found and q.generation - q.start >= ltl.restart_generations:
+        q.robots = [random_robot(q.rng, p) for _ in q.robots]
+        q.start, q.restarts = q.generation, q.restarts + 1
+        return
+    q.robots = next_generation(q.robots, p, s.mutation, q.rng)
 
 
 def evolve(
@@ -745,9 +780,10 @@ def header(s: Settings, out: Path, res: Result, p: params_mod.Params) -> str:
     for q in res.populations:
         h = q.history[-1]
         lines.append(
-            f"population {q.index}: {q.generation + 1} generations, best fitness "
-            f"{h['best']:.3f} ({FITNESS_SCALE_S:g} / (t + rho c)), {h['goals']}/{s.size} "
-            "robots reached the goal in the last"
+            f"population {q.index}: {q.generation + 1} generations ({q.restarts} restarts), "
+            f"best fitness {h['best']:.3f} ({FITNESS_SCALE_S:g} / (t + rho c)), "
+            f"{h['goals']}/{s.size} robots reached the goal in the last, the best in its last "
+            f"{h['best_streak']} runs in a row"
         )
     return "\n".join(lines)
 

@@ -32,8 +32,10 @@ SAMPLE_ROBOTS = 8
 def _sample_tasks(n: int) -> list[dict]:
     p = params_mod.defaults()
     rng = np.random.default_rng(12345)
-    world = str(evolve.DEFAULT_WORLD)
-    return [evolve.make_task([0, k], world, None, k, evolve.random_robot(rng, p)) for k in range(n)]
+    worlds = tuple(evolve.resolve_world(w) for w in evolve.DEFAULT_WORLDS)
+    return [
+        evolve.make_task([0, k], worlds, None, k, evolve.random_robot(rng, p)) for k in range(n)
+    ]
 
 
 def _rate(executor: evolve.Executor, tasks: list[dict]) -> float:
@@ -55,7 +57,8 @@ def bench_evolve(steps: int = 0) -> dict:
         ex.close()
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "epuck-evolved.txt"
-        s = evolve.Settings(evolve.resolve_world("worlds/training.world"), 5, 10, 0.05, 1, None)
+        worlds = tuple(evolve.resolve_world(w) for w in evolve.DEFAULT_WORLDS)
+        s = evolve.Settings(worlds, 5, 10, 0.05, 1, None)
         ex = evolve.make_executor(None, None)
         t0 = time.perf_counter()
         try:

@@ -3,7 +3,10 @@
 The paper's module methods for the e-puck (its sec. 3.4-3.5): raw IR values (higher = closer)
 become antigens by the index of the largest (0-2 right, 3-4 rear, 5-7 left; obstacle above
 tau1 = 250, collision above tau2 = 2400); Weblobs finds the target in the camera image; the
-genome's wheel speeds (L, R) in psi/s go straight to the wheels.
+genome's wheel speeds (L, R) in psi/s go straight to the wheels. As on the Pioneer
+(``[epuck] stall_is_collision``, zenstage's choice), a refused move reads as a collision on the
+side of the largest reading: the IR beams leave blind spots (a wall's 2 cm end face straight
+ahead passes between ps0 and ps7), and a robot pressed against a wall must know it.
 """
 
 from __future__ import annotations
@@ -14,7 +17,7 @@ from ...proxies import CameraProxy, DiffWheelsProxy, PlayerClient, Position2dPro
 from .. import weblobs
 from ..stl.antigens import ir_proximity
 from ..stl.params import Params
-from ..stl.sensing import NO_BLOB, BlobInfo, Sensors, blob_side
+from ..stl.sensing import LEVEL_COLLISION, NO_BLOB, BlobInfo, Sensors, blob_side
 from .base import Platform
 
 
@@ -43,14 +46,11 @@ class EpuckRobot(Platform):
         self._read()
         values = self.ir.GetRanges().tolist()
         p = self.params.epuck
-        return Sensors(
-            ir_proximity(values, p.obstacle_ir, p.collision_ir),
-            self.client.time,
-            self._pose(),
-            self.position.GetStall(),
-            self.client.done,
-            values,
-        )
+        proximity = ir_proximity(values, p.obstacle_ir, p.collision_ir)
+        stalled = self.position.GetStall()
+        if stalled and p.stall_is_collision and proximity.level != LEVEL_COLLISION:
+            proximity = proximity._replace(level=LEVEL_COLLISION)
+        return Sensors(proximity, self.client.time, self._pose(), stalled, self.client.done, values)
 
     def GetBlobInfo(self) -> BlobInfo:
         """Block 5: Weblobs on the camera image; the largest blob left, centre or right."""

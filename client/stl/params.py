@@ -46,6 +46,7 @@ class Epuck:
     obstacle_ir: float
     collision_ir: float
     nearer_margin_ir: float
+    stall_is_collision: bool
 
 
 @dataclass(frozen=True)
@@ -116,10 +117,12 @@ class Ltl:
     unseen_penalty: float
     elite: int
     reevaluate_elite: bool
-    stall_generations: int
+    converge_runs: int
+    restart_generations: int
     max_generations: int
     time_limit_s: float
     stuck_s: float
+    timeout_weight: float
 
 
 @dataclass(frozen=True)
@@ -215,10 +218,12 @@ _CHECKS: dict[str, tuple[str, Callable[[float], bool]]] = {
     "ltl.rho": ("a number >= 0", _nonneg),
     "ltl.unseen_penalty": ("a number <= 0", lambda x: x <= 0),
     "ltl.elite": ("an integer >= 0", _nonneg),
-    "ltl.stall_generations": ("an integer >= 1", lambda x: x >= 1),
+    "ltl.converge_runs": ("an integer >= 1", lambda x: x >= 1),
+    "ltl.restart_generations": ("an integer >= 1", lambda x: x >= 1),
     "ltl.max_generations": ("an integer >= 1", lambda x: x >= 1),
     "ltl.time_limit_s": ("a time > 0 (s)", _pos),
     "ltl.stuck_s": ("a time >= 0 (s)", _nonneg),
+    "ltl.timeout_weight": ("a number >= 0", _nonneg),
 }
 
 #: Relations between keys: (message, test, the key the error points at).
