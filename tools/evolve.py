@@ -20,12 +20,13 @@ behaviour per antigen. A generation:
    behaviour, or, when both parents' behaviours have the same type T, their average (numeric
    attributes and score averaged, D from either); then each attribute is set to a random legal
    value with probability ``--mutation``;
-4. a population stops when its fittest robot has reached the goal in every world in each of
+4. a population stops when one of its robots has reached the goal in every world in each of
    its last ``[ltl] converge_runs`` evaluations, or after ``[ltl] max_generations``; an attempt
    that has not reached the goal within ``[ltl] restart_generations`` starts again from new
    random robots.
 
-The fittest robot of each population becomes one set of the genetic sequence file, its header
+That robot (or, at the generation limit, the one with the longest such run, else the fittest)
+of each population becomes one set of the genetic sequence file, its header
 holding the task time and collisions of that robot's evaluation. Evaluations fan out to local
 processes (``--workers``, default all cores) or a Dask cluster (``--scheduler``). After each
 generation the whole state (robots, generators, history) is checkpointed to ``OUT.checkpoint``;
@@ -549,6 +550,12 @@ class Population:
     def fittest(self, rho: float) -> Robot:
         return min(self.robots, key=lambda r: r.cost(rho))
 
+    def chosen(self, rho: float) -> Robot:
+        """The population's set: the robot with the longest run of goals in every world (an
+        elite that keeps reaching the goal), the fittest of those; else the fittest."""
+        top = max(r.streak for r in self.robots)
+        return min((r for r in self.robots if r.streak == top), key=lambda r: r.cost(rho))
+
 
 @dataclass(frozen=True)
 class Settings:
@@ -660,9 +667,9 @@ def _tasks(s: Settings, pops: list[Population]) -> list[dict]:
 def _close_generation(q: Population, s: Settings, p: params_mod.Params) -> None:
     """Record generation q.generation, decide whether q stops or restarts, else breed on.
 
-    A population converges when its fittest robot has reached the goal in every world in each
+    A population converges when one of its robots has reached the goal in every world in each
     of its last ``[ltl] converge_runs`` evaluations (an elite runs again every generation, so
-    this takes that many generations of staying on top). An attempt in which no robot has
+    this takes that many generations of staying on top); that robot becomes its set. An attempt in which no robot has
     reached the goal in every world after ``[ltl] restart_generations`` generations starts
     again from new random robots (drawn from the population's own generator, so the
     populations still never mix). ``[ltl] max_generations`` ends it in any case.
@@ -678,13 +685,13 @@ def _close_generation(q: Population, s: Settings, p: params_mod.Params) -> None:
             "mean": float(np.mean(fits)),
             "best_t": best.task_time,
             "best_c": best.collisions,
-            "best_streak": best.streak,
+            "best_streak": max(r.streak for r in q.robots),
             "goals": sum(r.status == "goal" for r in q.robots),
             "restarts": q.restarts,
         }
     )
     ltl = p.ltl
-    if best.streak >= ltl.converge_runs or q.generation + 1 >= ltl.max_generations:
+    if q.chosen(rho).streak >= ltl.converge_runs or q.generation + 1 >= ltl.max_generations:
         q.done = True
         return
     q.generation += 1
@@ -723,7 +730,7 @@ def evolve(
             progress({"generation_done": True, "populations": pops, "evaluations": n_eval})
     sets = []
     for q in pops:
-        best = q.fittest(p.ltl.rho)
+        best = q.chosen(p.ltl.rho)
         sets.append(
             BehaviourSet(
                 q.index,
@@ -782,8 +789,8 @@ def header(s: Settings, out: Path, res: Result, p: params_mod.Params) -> str:
         lines.append(
             f"population {q.index}: {q.generation + 1} generations ({q.restarts} restarts), "
             f"best fitness {h['best']:.3f} ({FITNESS_SCALE_S:g} / (t + rho c)), "
-            f"{h['goals']}/{s.size} robots reached the goal in the last, the best in its last "
-            f"{h['best_streak']} runs in a row"
+            f"{h['goals']}/{s.size} robots reached the goal in the last; its set did in its "
+            f"last {h['best_streak']} evaluations in a row"
         )
     return "\n".join(lines)
 
