@@ -11,6 +11,10 @@ in ``worlds/calibration/training-pioneer.world`` (the e-puck's training world at
 scale) and ``worlds/calibration/clutter.world`` (three cluttered rooms), from pair seeds drawn
 from ``--seed`` (1000: apart from the experiment's 0).
 
+Before the steps, two marks to compare with: the e-puck in its own training world with the
+defaults (both modes), and each behaviour set of the genome alone on the e-puck there (RL
+only, no network), which says how competent the LTL phase made every set.
+
 The choices are made one after another (``STEPS``). A step tries each of its candidates on top
 of what the steps before it chose, starting from the paper's reading of everything; the
 candidate whose runs reach the goal most often (both modes and both worlds counted alike; ties
@@ -18,13 +22,14 @@ go to the lower mean task time) is kept. ``OUT/runs.jsonl`` holds every run (wit
 diagnostics: ``zenstage analyze OUT``), ``OUT/calibration.md`` the table of every candidate and
 the choices, and ``OUT/<step>-<candidate>.toml`` each candidate's parameters. The last line
 says whether ``client/stl/defaults.toml`` holds the choices. The same command resumes an
-interrupted calibration. Before the steps, the e-puck runs its own training world with the
-defaults: the mark the Pioneer's scaled-world success is compared with.
+interrupted calibration, and a candidate whose parameters an earlier step already ran reuses
+those runs.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import hashlib
 import json
 import sys
@@ -213,9 +218,8 @@ def _jobs(
 
 
 def _key(rec: dict) -> tuple:
+    """What determines a run: the same parameters in another step are the same run."""
     return (
-        rec.get("step"),
-        rec.get("candidate"),
         rec.get("params_sha"),
         rec["world"],
         rec["mode"],
@@ -282,11 +286,14 @@ class Calibration:
         return [recs[_key({**j, **tag})] for j in jobs]
 
     def _params_file(self, name: str, values: dict) -> tuple[str, str]:
+        """Write a candidate's parameter file; returns it and the hash of every parameter it
+        gives the controller (defaults included: a changed default is a different run)."""
         text = toml_text(values)
         path = self.out / f"{name}.toml"
         path.write_text(text, encoding="utf-8")
-        params_mod.load(path)  # a candidate the loader refuses is a bug here, not a user error
-        return str(path), hashlib.sha256(text.encode()).hexdigest()[:16]
+        effective = dataclasses.asdict(params_mod.load(path))  # refused: a bug here
+        blob = json.dumps(effective, sort_keys=True).encode()
+        return str(path), hashlib.sha256(blob).hexdigest()[:16]
 
     def reference(self, genome: str) -> list[dict]:
         """The e-puck in its training world with the defaults (the mark to compare with)."""
@@ -305,6 +312,33 @@ class Calibration:
             "",
         ]
         return recs
+
+    def sets_alone(self, genome: str) -> list[dict]:
+        """Each behaviour set alone (RL, no network) on the e-puck in its training world: how
+        competent the LTL phase made every set, not only the best one."""
+        g = genome_mod.read(genome)
+        name, file = EPUCK_WORLD
+        path, sha = self._params_file("reference-epuck", {})
+        rows = []
+        every = []
+        for k, st in enumerate(g.sets):
+            one = self.out / f"set-{k}.txt"
+            genome_mod.write(one, [dataclasses.replace(st, index=0)], f"set {k} of {genome}")
+            jobs = [j for j in _jobs(name, file, "epuck", str(one), path, self.args, (RL,))]
+            recs = self._run(
+                jobs, {"step": "sets-alone", "candidate": f"set-{k}", "params_sha": sha}
+            )
+            rows.append(f"| {k} | {_cell(recs)} |")
+            every += recs
+        self.lines += [
+            "## Each set alone: the e-puck in training.world, RL only (no network)",
+            "",
+            "| set | goals, mean t, mean c |",
+            "|---|---|",
+            *rows,
+            "",
+        ]
+        return every
 
     def step(self, step: Step, base: dict, genome: str) -> tuple[dict, Candidate]:
         """Try each candidate of ``step`` on ``base``; returns the new base and the winner."""
@@ -407,6 +441,7 @@ def main(args: argparse.Namespace) -> int:
     chosen: dict = {}
     try:
         cal.reference(genome)
+        cal.sets_alone(genome)
         for s in STEPS:
             if s not in steps:  # a step not run keeps what defaults.toml says
                 base = merged(base, _defaults_for(s))
