@@ -6,6 +6,7 @@ import json
 
 import pytest
 from conftest import WORLDS, run_cli
+from zenstage.client.stl import genome as genome_mod
 from zenstage.server import world as world_mod
 from zenstage.tools import calibrate, worldgen
 from zenstage.tools.route import Route
@@ -53,10 +54,13 @@ def test_a_small_calibration_runs_every_candidate_and_says_what_it_chose(small_c
     out, r, _ = small_calibration
     assert r.returncode == 0, r.stderr
     recs = [json.loads(ln) for ln in (out / "runs.jsonl").read_text().splitlines()]
-    # the e-puck's reference (2 modes) + 3 sensing candidates x 2 worlds x 2 modes
-    assert len(recs) == 2 + 3 * 2 * 2
+    # the e-puck's reference (2 modes), each of the genome's sets alone (RL), and
+    # 3 sensing candidates x 2 worlds x 2 modes
+    n_sets = genome_mod.read(calibrate.GENOME).n
+    assert len(recs) == 2 + n_sets + 3 * 2 * 2
     assert {(r["step"], r["candidate"]) for r in recs} == {
         ("reference", "epuck"),
+        *(("sets-alone", f"set-{k}") for k in range(n_sets)),
         ("sensing", "paper"),
         ("sensing", "hull"),
         ("sensing", "hull+stall"),
@@ -65,6 +69,7 @@ def test_a_small_calibration_runs_every_candidate_and_says_what_it_chose(small_c
     assert all(r["limit"] == 15 and r["t"] <= 15.0 for r in recs)
     md = (out / "calibration.md").read_text()
     assert "## Step sensing" in md and "**(chosen)**" in md and "## Chosen" in md
+    assert "## Each set alone" in md
     assert "calibrate: sensing: " in r.stdout
     assert "defaults.toml" in r.stdout.splitlines()[-1]
     for cand in ("sensing-paper", "sensing-hull", "sensing-hull+stall"):
@@ -76,7 +81,8 @@ def test_the_same_calibration_again_runs_nothing(small_calibration):
     r = run_cli(*args, "--workers", "1", timeout=120)
     assert r.returncode == 0, r.stderr
     assert "calibrate: 0 runs" in r.stdout
-    assert len((out / "runs.jsonl").read_text().splitlines()) == 14
+    n_sets = genome_mod.read(calibrate.GENOME).n
+    assert len((out / "runs.jsonl").read_text().splitlines()) == 14 + n_sets
 
 
 def test_analyze_prints_the_diagnostics_per_world_and_mode(small_calibration):

@@ -262,15 +262,25 @@ def roulette(mu: np.ndarray, rng: np.random.Generator, exclude: int | None = Non
 def next_generation(
     robots: list[Robot], p: params_mod.Params, rate: float, rng: np.random.Generator
 ) -> list[Robot]:
-    """Elites unchanged, then children of roulette-wheel parent pairs, mutated."""
+    """Elites unchanged, then children of roulette-wheel parent pairs, mutated.
+
+    The elites are the ``[ltl] elite`` fittest robots and, when another robot has a run of
+    goals in every world going (``streak``), the one with the longest such run: the champion.
+    A newcomer's one lucky run can beat a champion's mean, but must not end its run before it
+    has shown whether it is robust (the population converges on a long enough run).
+    """
     rho = p.ltl.rho
     costs = [r.cost(rho) for r in robots]
     mu = relative_fitness([r.selection_time() for r in robots], [r.collisions for r in robots], rho)
     order = sorted(range(len(robots)), key=lambda k: (costs[k], k))
-    out = [
-        dataclasses.replace(robots[k], due=p.ltl.reevaluate_elite)
-        for k in order[: min(p.ltl.elite, len(robots))]
-    ]
+    keep = order[: min(p.ltl.elite, len(robots))]
+    streaks = sorted(
+        (k for k in range(len(robots)) if robots[k].streak > 0),
+        key=lambda k: (-robots[k].streak, costs[k], k),
+    )
+    if streaks and streaks[0] not in keep and len(keep) < len(robots):
+        keep.append(streaks[0])
+    out = [dataclasses.replace(robots[k], due=p.ltl.reevaluate_elite) for k in keep]
     lim = genome_mod.limits(p)
     while len(out) < len(robots):
         i = roulette(mu, rng)
