@@ -2,11 +2,12 @@
 
 from .blobfinder import Blob, BlobfinderProxy
 from .camera import CameraProxy
-from .client import DeviceInfo, PlayerClient, PlayerError
+from .client import DeviceInfo, PlayerClient
 from .diffwheels import DiffWheelsProxy
 from .position2d import BBox3d, Pose3d, Position2dProxy
 from .ranger import RangerProxy
 from .simulation import SimulationProxy
+from .transport import PlayerError, Transport
 
 __all__ = [
     "BBox3d",
@@ -21,4 +22,5 @@ __all__ = [
     "Position2dProxy",
     "RangerProxy",
     "SimulationProxy",
+    "Transport",
 ]

@@ -15,9 +15,10 @@ import threading
 import time
 import uuid
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any
 
 from . import wire
+from .transport import PlayerError, Transport
 
 #: Chosen defaults (seconds): how long to look for a server, a request's answer, a step's data.
 CONNECT_TIMEOUT = 2.0
@@ -27,23 +28,6 @@ READ_TIMEOUT = 30.0
 RESYNC_AFTER = 1.0
 #: Chosen: how often (s) a waiting Read checks that the server is still there.
 ALIVE_CHECK_S = 0.1
-
-
-class PlayerError(Exception):
-    """libplayerc++'s PlayerError: the function that failed and why."""
-
-    def __init__(self, fun: str = "", msg: str = "", code: int = -1) -> None:
-        self.fun, self.msg, self.code = fun, msg, code
-        super().__init__(f"{fun}: {msg}" if fun else msg)
-
-    def GetErrorStr(self) -> str:
-        return self.msg
-
-    def GetErrorFun(self) -> str:
-        return self.fun
-
-    def GetErrorCode(self) -> int:
-        return self.code
 
 
 @dataclass(frozen=True)
@@ -59,21 +43,6 @@ class DeviceInfo:
     @property
     def addr(self) -> str:
         return f"{self.interface}:{self.index}"
-
-
-class Transport(Protocol):
-    """What a PlayerClient needs from the wire; see ZenohTransport and InProcessTransport."""
-
-    prefix: str
-    endpoint: str
-
-    def open(self, client_id: str, deliver) -> None: ...
-    def subscribe(self, robot: str, sync: bool) -> None: ...
-    def request(self, key: str, payload: bytes, timeout: float) -> bytes: ...
-    def command(self, key: str, payload: bytes) -> None: ...
-    def ready(self, tick: int, cmds: list[tuple[str, bytes]]) -> None: ...
-    def server_alive(self) -> bool: ...
-    def close(self) -> None: ...
 
 
 class PlayerClient:

@@ -5,7 +5,8 @@ from __future__ import annotations
 from typing import Any
 
 from . import wire
-from .client import PlayerClient, PlayerError
+from .client import PlayerClient
+from .transport import PlayerError
 
 
 class ClientProxy:

@@ -59,7 +59,7 @@ class Position2dProxy(ClientProxy):
 
     def SetVelHead(self, *args: float) -> None:
         """Not in Stage's plugin (it has no heading control); kept for the API, unsupported."""
-        from .client import PlayerError
+        from .transport import PlayerError
 
         raise PlayerError("Position2dProxy::SetVelHead", "not supported by Stage or zenstage")
 

@@ -8,9 +8,9 @@ import math
 import numpy as np
 
 from . import wire
-from .client import PlayerError
 from .clientproxy import ClientProxy
 from .position2d import BBox3d, Pose3d
+from .transport import PlayerError
 
 
 class RangerProxy(ClientProxy):

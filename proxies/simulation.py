@@ -4,7 +4,8 @@ episode state and ``Reset(seed)``)."""
 from __future__ import annotations
 
 from . import wire
-from .client import PlayerClient, PlayerError
+from .client import PlayerClient
+from .transport import PlayerError
 
 
 class SimulationProxy:

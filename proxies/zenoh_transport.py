@@ -12,7 +12,7 @@ import weakref
 import zenoh
 
 from . import wire
-from .client import PlayerError
+from .transport import PlayerError
 
 
 def _config(endpoint: str, file: str | None) -> zenoh.Config:

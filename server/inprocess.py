@@ -9,7 +9,7 @@ step's data before it returns.
 from __future__ import annotations
 
 from ..proxies import wire
-from ..proxies.client import PlayerError
+from ..proxies.transport import PlayerError
 from .devices import DeviceServer
 from .world import World
 

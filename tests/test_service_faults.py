@@ -251,6 +251,16 @@ def _bad_values(rng: random.Random) -> list:
     ]
 
 
+def check_reply(reply, key: str) -> None:
+    """A fuzzed request's answer: a msgpack map, or one line of error naming the request."""
+    if reply.ok is not None:
+        assert isinstance(wire.unpack(reply.ok.payload.to_bytes(), key), dict)
+        return
+    msg = wire.unpack(reply.err.payload.to_bytes(), key)["error"]
+    assert msg and "\n" not in msg and "Traceback" not in msg, msg
+    assert not msg.startswith("internal error"), msg
+
+
 def fuzz_payload(rng: random.Random, key: str) -> bytes:
     """One random or malformed payload; never a well-formed request that changes the world."""
     kind = rng.randrange(8)
@@ -421,7 +431,7 @@ def test_fuzz_while_driving(server):
                     far = rng.choice([1e308, -1e308, 1e12, 2.0])
                     payload = wire.pack({"name": "r0", "pose": [far, -far, far]})
                 for reply in session.get(key, payload=payload, timeout=5.0):
-                    assert reply.ok is not None or reply.err is not None
+                    check_reply(reply, key)
                 sent["get"] += 1
             if i % 500 == 0:
                 time.sleep(0.002)  # let the driver's Reads through now and then

@@ -11,6 +11,9 @@ import pytest
 from conftest import WORLDS, run_cli
 from zenstage.client.stl import run as stl_run
 from zenstage.client.stl.bench import bench_stl
+from zenstage.proxies import PlayerClient
+from zenstage.server import world as world_mod
+from zenstage.server.inprocess import InProcessTransport
 from zenstage.tools import procs
 
 DATA = Path(__file__).resolve().parent / "data" / "stl"
@@ -60,7 +63,16 @@ def test_cli_pioneer_finishes_s1_over_zenoh(tmp_path: Path):
     assert first["t"] == 0.0 and last["t"] == pytest.approx(t - 0.1)
     # the goal zone is the alcove x -1.8..-0.4: the last logged pose is at its door or in it
     assert last["pose"][0] < 0.2
-    assert c >= 0
+    # the same seed in-process: the same episode, collisions included
+    w = world_mod.load(str(WORLDS / "s1.world"), S1_SEED)
+    client = PlayerClient(transport=InProcessTransport(w), robot="r0")
+    try:
+        here = stl_run.run(
+            DATA / "pioneer-s1.genome", "pioneer", "idiotypic", client=client, seed=S1_SEED
+        )
+    finally:
+        client.close()
+    assert (here.status, round(here.task_time, 1), here.collisions) == ("goal", t, c)
 
 
 def test_epuck_finishes_training_world_over_zenoh():
@@ -132,7 +144,9 @@ def test_bench_stl_reports_the_ratio():
             m["controller_cpu_per_cycle_s"] / out["step_cpu_s"]
         )
     assert out["target_ratio"] == 0.10
-    assert isinstance(out["within_target"], bool)
+    worst = max(out["modes"][m]["ratio_to_step"] for m in ("idiotypic", "rl"))
+    assert out["ratio_to_step"] == worst
+    assert out["within_target"] is (worst <= 0.10)
     json.dumps(out)
 
 

@@ -354,8 +354,7 @@ def evaluate(task: dict) -> dict:
         "progress": round(sum(r["progress"] for r in runs) / k, 4),
         "selection": round(
             sum(
-                run_selection_time(r["task_time"], r["status"], r["progress"], weight)
-                for r in runs
+                run_selection_time(r["task_time"], r["status"], r["progress"], weight) for r in runs
             )
             / k,
             3,
