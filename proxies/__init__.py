@@ -1,6 +1,7 @@
 """zenstage's client library: libplayerc++'s API in Python, over Zenoh or in-process."""
 
 from .blobfinder import Blob, BlobfinderProxy
+from .bumper import BumperDefine, BumperProxy
 from .camera import CameraProxy
 from .client import DeviceInfo, PlayerClient
 from .diffwheels import DiffWheelsProxy
@@ -13,6 +14,8 @@ __all__ = [
     "BBox3d",
     "Blob",
     "BlobfinderProxy",
+    "BumperDefine",
+    "BumperProxy",
     "CameraProxy",
     "DeviceInfo",
     "DiffWheelsProxy",

@@ -19,6 +19,7 @@ Keys (``<p>`` is the server's name, by default the world file's stem)::
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from typing import Any
 
@@ -31,7 +32,9 @@ MAX_PAYLOAD = 4 * 1024 * 1024
 DEFAULT_PORT = 7447
 DEFAULT_HOST = "127.0.0.1"
 
-INTERFACES = ("position2d", "ranger", "blobfinder", "camera", "diffwheels", "simulation")
+#: An interface name in a key: a lowercase word (which interfaces a server serves is its
+#: registry's business, ``server/interfaces``; a key for one it lacks is "no such device").
+INTERFACE_NAME = re.compile(r"[a-z][a-z0-9_]*\Z")
 
 # request names
 REQ_GEOM = "geom"
@@ -114,8 +117,8 @@ def parse_device_key(key: str) -> DeviceKey:
         "req",
     ):
         raise WireError(f"key {key!r}: expected <prefix>/<robot>/<interface>/<index>/<leaf>")
-    if parts[2] not in INTERFACES:
-        raise WireError(f"key {key!r}: unknown interface {parts[2]!r}")
+    if not INTERFACE_NAME.match(parts[2]):
+        raise WireError(f"key {key!r}: {parts[2]!r} is not an interface name")
     try:
         index = int(parts[3])
     except ValueError:

@@ -38,6 +38,11 @@ def transform_points(pts: np.ndarray, pose: tuple[float, float, float]) -> np.nd
     return out
 
 
+def transform_edges(edges: np.ndarray, pose: tuple[float, float, float]) -> np.ndarray:
+    """Segments (K, 4) ``x0 y0 x1 y1`` in a frame at ``pose`` -> the parent frame."""
+    return np.hstack([transform_points(edges[:, :2], pose), transform_points(edges[:, 2:], pose)])
+
+
 def polygon_edges(poly: np.ndarray) -> np.ndarray:
     """The closed polygon's edges as an (K, 4) array of ``x0 y0 x1 y1``."""
     return np.hstack([poly, np.roll(poly, -1, axis=0)])

@@ -20,8 +20,14 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-#: Ray kinds: what a ray can see (Stage's ranger_match / blob_match; the camera sees any body).
-RANGER, BLOB, CAMERA = 0, 1, 2
+#: Ray kinds: what a ray can see, one row of ``Segments.visible`` each (Stage's ranger_match,
+#: blob_match; a camera sees any body, a bumper what a robot can collide with). The scene says
+#: which bodies each kind sees (``server/scene.py``, ``VISIBILITY``).
+RANGER, BLOB, CAMERA, BODY = 0, 1, 2, 3
+RAY_KINDS = 4
+#: Kinds whose rays see bodies at any height (a camera projects them); the others only bodies
+#: whose height range holds the ray's height.
+ANY_HEIGHT = (False, False, True, False)
 #: Chosen: above this many ray-segment pairs per call the grid replaces brute force.
 BRUTE_FORCE_MAX_PAIRS = 250_000
 #: Chosen: grid cell bounds (m); the cell is a quarter of the longest ray within these.
@@ -36,7 +42,7 @@ class Segments:
     edges: np.ndarray  # (S, 4) x0 y0 x1 y1
     model: np.ndarray  # (S,) model index
     slot: np.ndarray  # (S,) robot slot or -1
-    visible: np.ndarray  # (3, S) bool: seen by RANGER, BLOB, CAMERA rays
+    visible: np.ndarray  # (RAY_KINDS, S) bool: seen by RANGER, BLOB, CAMERA, BODY rays
     ranger_return: np.ndarray  # (S,) intensity
     color: np.ndarray  # (S, 4) RGBA
     zmin: np.ndarray
@@ -56,7 +62,7 @@ class Segments:
             np.zeros((0, 4)),
             np.zeros(0, dtype=np.int64),
             np.zeros(0, dtype=np.int64),
-            np.zeros((3, 0), dtype=bool),
+            np.zeros((RAY_KINDS, 0), dtype=bool),
             np.zeros(0),
             np.zeros((0, 4)),
             np.zeros(0),
@@ -183,7 +189,7 @@ class RayCaster:
     def _pair_mask(self, rays: Rays, ri: np.ndarray, si: np.ndarray, seg: Segments) -> np.ndarray:
         vis = seg.visible[rays.kind, si]
         own = (seg.slot[si] >= 0) & (seg.slot[si] == rays.slot[ri])
-        if rays.kind == CAMERA:
+        if ANY_HEIGHT[rays.kind]:
             return vis & ~own
         z = rays.z[ri]
         return vis & ~own & (seg.zmin[si] <= z) & (seg.zmax[si] >= z)
@@ -197,8 +203,8 @@ class RayCaster:
         seg = self.current
         cols = np.arange(lo, hi)
         keep = seg.visible[rays.kind, lo:hi].copy()
-        z_const = rays.kind == CAMERA or bool(np.all(rays.z == rays.z[0]))
-        if rays.kind != CAMERA and z_const:
+        z_const = ANY_HEIGHT[rays.kind] or bool(np.all(rays.z == rays.z[0]))
+        if not ANY_HEIGHT[rays.kind] and z_const:
             keep &= (seg.zmin[lo:hi] <= rays.z[0]) & (seg.zmax[lo:hi] >= rays.z[0])
         sl = seg.slot[lo:hi]
         one_owner = bool(np.all(rays.slot == rays.slot[0]))
@@ -264,8 +270,8 @@ class RayCaster:
         vis = seg.visible[rays.kind_array()]  # (R, S)
         own = (seg.slot[None, :] >= 0) & (seg.slot[None, :] == rays.slot[:, None])
         z = rays.z[:, None]
-        cam = (rays.kind_array() == CAMERA)[:, None]
-        zok = cam | ((seg.zmin[None, :] <= z) & (seg.zmax[None, :] >= z))
+        anyz = np.asarray(ANY_HEIGHT)[rays.kind_array()][:, None]
+        zok = anyz | ((seg.zmin[None, :] <= z) & (seg.zmax[None, :] >= z))
         return vis & ~own & zok
 
     def fused_plan(self, mask: np.ndarray) -> tuple:

@@ -123,45 +123,56 @@ def draw_robot(ax, world: World, robot, pose=None) -> None:
 
 
 def draw_sensors(ax, world: World) -> None:
-    """Ranger rays to what they hit, blobfinder columns that see a blob, camera view cones."""
-    ra = world.ranger_array
-    if world.rangers and hasattr(ra, "last_rays"):
-        ox, oy, ang, d = ra.last_rays
-        ends = np.column_stack([ox + np.cos(ang) * d, oy + np.sin(ang) * d])
-        starts = np.column_stack([ox, oy])
-        ax.add_collection(
-            LineCollection(
-                np.stack([starts, ends], axis=1), colors=[(0.1, 0.3, 1.0, 0.35)], lw=0.6, zorder=4
-            )
+    """Every sensor array's rays as it last cast them, by the array's drawer (``DRAWERS``)."""
+    for kind, array in world.sensors.arrays.items():
+        draw = DRAWERS.get(kind, draw_rays)
+        if draw is not None and array.last_rays is not None:
+            draw(ax, world, array)
+
+
+def draw_rays(ax, world: World, array) -> None:
+    """Rays to what they hit (rangers, bumpers and any kind without a drawer of its own)."""
+    ox, oy, ang, d = array.last_rays
+    ends = np.column_stack([ox + np.cos(ang) * d, oy + np.sin(ang) * d])
+    starts = np.column_stack([ox, oy])
+    ax.add_collection(
+        LineCollection(
+            np.stack([starts, ends], axis=1), colors=[(0.1, 0.3, 1.0, 0.35)], lw=0.6, zorder=4
         )
-        hit = d < ra.length - 1e-9
-        ax.scatter(ends[hit, 0], ends[hit, 1], s=3, color=(0.1, 0.3, 1.0), zorder=4)
-    ba = world.blob_array
-    if world.blobfinders and hasattr(ba, "last_rays"):
-        ox, oy, ang, d = ba.last_rays
-        for m, (a, n), blobs in zip(world.blobfinders, ba.rows, ba.blobs, strict=True):
-            for edge in (a, a + n - 1):
-                ax.plot(
-                    [ox[edge], ox[edge] + np.cos(ang[edge]) * m.range],
-                    [oy[edge], oy[edge] + np.sin(ang[edge]) * m.range],
-                    color="orange",
-                    lw=0.6,
-                    ls="--",
-                    zorder=4,
-                )
-            for b in blobs:
-                cols = a + (m.width - 1 - np.arange(b.left, b.right + 1))
-                ex = ox[cols] + np.cos(ang[cols]) * d[cols]
-                ey = oy[cols] + np.sin(ang[cols]) * d[cols]
-                rgb = (
-                    (b.color >> 16 & 255) / 255,
-                    (b.color >> 8 & 255) / 255,
-                    (b.color & 255) / 255,
-                )
-                ax.plot(ex, ey, color=rgb, lw=4, alpha=0.8, zorder=6)
-                ax.plot(
-                    [ox[cols[0]], ex.mean()], [oy[cols[0]], ey.mean()], color=rgb, lw=0.8, zorder=6
-                )
+    )
+    hit = d < array.length - 1e-9
+    ax.scatter(ends[hit, 0], ends[hit, 1], s=3, color=(0.1, 0.3, 1.0), zorder=4)
+
+
+def draw_blobs(ax, world: World, ba) -> None:
+    """A blobfinder's field of view and the columns that see each blob, in its colour."""
+    ox, oy, ang, d = ba.last_rays
+    for m, (a, n), blobs in zip(ba.models, ba.rows, ba.blobs, strict=True):
+        for edge in (a, a + n - 1):
+            ax.plot(
+                [ox[edge], ox[edge] + np.cos(ang[edge]) * m.range],
+                [oy[edge], oy[edge] + np.sin(ang[edge]) * m.range],
+                color="orange",
+                lw=0.6,
+                ls="--",
+                zorder=4,
+            )
+        for b in blobs:
+            cols = a + (m.width - 1 - np.arange(b.left, b.right + 1))
+            ex = ox[cols] + np.cos(ang[cols]) * d[cols]
+            ey = oy[cols] + np.sin(ang[cols]) * d[cols]
+            rgb = (
+                (b.color >> 16 & 255) / 255,
+                (b.color >> 8 & 255) / 255,
+                (b.color & 255) / 255,
+            )
+            ax.plot(ex, ey, color=rgb, lw=4, alpha=0.8, zorder=6)
+            ax.plot([ox[cols[0]], ex.mean()], [oy[cols[0]], ey.mean()], color=rgb, lw=0.8, zorder=6)
+
+
+#: How each sensing kind is drawn (kinds not named get ``draw_rays``; None: not drawn here,
+#: as cameras, whose images go in insets).
+DRAWERS = {"blobfinder": draw_blobs, "camera": None}
 
 
 def draw_camera_insets(fig, world: World, max_insets: int = 2) -> None:

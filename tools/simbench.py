@@ -19,7 +19,7 @@ import numpy as np
 import pymunk
 
 from ..server import world as world_mod
-from ..server.raycast import place_rays
+from ..server.raycast import CAMERA, place_rays
 
 WORLDS = Path(__file__).resolve().parents[1] / "worlds"
 #: Sonar-only Pioneers in the sensor benchmark; the arena grows to keep 3 m between robots.
@@ -160,8 +160,8 @@ def _pymunk_rays(w: world_mod.World) -> None:
     space = w.physics.space
     for slot, pose in enumerate(w.poses.tolist()):  # pymunk needs every body where it is now
         w.physics._place(slot, *pose)
-    for arr in (w.ranger_array, w.blob_array):
-        if len(arr.local) == 0:
+    for arr in w.sensors.arrays.values():
+        if arr.ray_kind == CAMERA or len(arr.local) == 0:
             continue
         ox, oy, ang = place_rays(arr.local, arr.slot, w.poses)
         ex, ey = ox + np.cos(ang) * arr.length, oy + np.sin(ang) * arr.length
@@ -189,7 +189,7 @@ def _sensor_case(spec: dict) -> dict:
         wb.step()
         _pymunk_rays(wb)
     rate_b = kb / (time.perf_counter() - t0)
-    rays = len(w.ranger_array.local) + len(w.blob_array.local)
+    rays = sum(len(a.local) for a in w.sensors.arrays.values() if a.ray_kind != CAMERA)
     return {
         "case": spec["case"],
         "robots": len(w.positions),

@@ -93,6 +93,10 @@ def _trunc_div2(v: int) -> int:
 class BlobfinderArray:
     """All blobfinders of a world: one ray per image column, cast together each step."""
 
+    ray_kind = BLOB
+    #: the rays of the last cast (origins, headings, distances), kept for drawing
+    last_rays: tuple | None = None
+
     def __init__(
         self, models: list[BlobfinderModel], mounts: list[tuple[int, tuple, float]]
     ) -> None:
@@ -111,14 +115,21 @@ class BlobfinderArray:
         self.length = np.array(length)
         self.blobs: list[list[Blob]] = [[] for _ in models]
 
-    def update(self, caster: RayCaster, poses: np.ndarray) -> None:
+    def perturb(self, ang: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        return ang
+
+    def update(self, caster: RayCaster, poses: np.ndarray, rng: np.random.Generator) -> None:
         if len(self.local) == 0:
             return
         ox, oy, ang = place_rays(self.local, self.slot, poses)
         hits = caster.first_hits(Rays(ox, oy, ang, self.length, self.z, self.slot, BLOB))
-        self.finish(ox, oy, ang, hits, caster)
+        self.finish(ox, oy, ang, hits, caster, rng)
 
-    def finish(self, ox, oy, ang, hits: Hits, caster: RayCaster) -> None:
+    def reading(self, k: int) -> list[Blob]:
+        """Blobfinder ``k``'s current blobs."""
+        return self.blobs[k]
+
+    def finish(self, ox, oy, ang, hits: Hits, caster: RayCaster, rng=None) -> None:
         """Hits of this array's rays -> each blobfinder's blobs."""
         self.last_rays = (ox, oy, ang, hits.dist)  # kept for drawing
         key = np.where(hits.seg >= 0, caster.current.rgb[np.maximum(hits.seg, 0)], -1)

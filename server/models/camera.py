@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import colors
-from ..raycast import CAMERA, RayCaster, Rays, place_rays
+from ..raycast import BRUTE_FORCE_MAX_PAIRS, CAMERA, RayCaster, Rays, place_rays
 from ..worldfile import Entity, WorldFileError
 from .model import Model
 
@@ -72,7 +72,16 @@ def load_camera(e: Entity, m: CameraModel) -> None:
 
 
 class CameraArray:
-    """All cameras of a world: one pinhole ray per column, every hit painted by depth."""
+    """All cameras of a world: one pinhole ray per column, every hit painted by depth.
+
+    Its rays never share a matrix with other sensors' (a camera wants every hit of a ray, not
+    the first): :meth:`prepare` plans its own precomputed mask when the world is small.
+    """
+
+    ray_kind = CAMERA
+    #: the rays of the last cast (origins, headings, distances), kept for drawing
+    last_rays: tuple | None = None
+    plan: tuple | None = None
 
     def __init__(self, models: list[CameraModel], mounts: list[tuple[int, tuple, float]]) -> None:
         self.models = models
@@ -123,9 +132,29 @@ class CameraArray:
         n = len(self.local)
         return Rays(np.zeros(n), np.zeros(n), np.zeros(n), self.length, self.z, self.slot, CAMERA)
 
-    def update(self, caster: RayCaster, poses: np.ndarray, plan: tuple | None = None) -> None:
+    def prepare(self, caster: RayCaster, start_poses: np.ndarray) -> None:
+        """A precomputed mask over static segments, when rays x segments is small enough."""
+        self.plan = None
         if len(self.local) == 0:
             return
+        caster.update(start_poses)
+        if len(self.local) * len(caster.current.edges) <= BRUTE_FORCE_MAX_PAIRS:
+            plan = caster.fused_plan(caster.static_mask(self.rays()))
+            self.plan = plan if plan[2] is not None else None
+
+    @property
+    def needs_moving_bodies(self) -> bool:
+        """Whether a step must move the robot bodies before this array is cast."""
+        return len(self.local) > 0 and self.plan is None
+
+    def reading(self, k: int) -> np.ndarray:
+        """Camera ``k``'s current image (H x W x 3, uint8)."""
+        return self.images[k]
+
+    def update(self, caster: RayCaster, poses: np.ndarray, rng=None) -> None:
+        if len(self.local) == 0:
+            return
+        plan = self.plan
         ox, oy, ang = place_rays(self.local, self.slot, poses)
         if plan is not None:
             ri, si, t = caster.all_hits_masked(ox, oy, ang, self.length, plan)

@@ -117,6 +117,10 @@ class RangerArray:
     a thousand sonar rings cost the same few numpy calls as one.
     """
 
+    ray_kind = RANGER
+    #: the rays of the last cast (origins, headings, distances), kept for drawing
+    last_rays: tuple | None = None
+
     def __init__(self, models: list[RangerModel], mounts: list[tuple[int, tuple, float]]) -> None:
         self.models = models
         local, slot, z, length, sensor_of, fan_step = [], [], [], [], [], []
