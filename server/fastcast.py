@@ -29,7 +29,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .rays import ANY_HEIGHT, RAY_KINDS, Hits, Rays, Segments
+from .rays import ANY_HEIGHT, Hits, Rays, Segments
 
 _EPS = 1e-12
 #: Chosen: about this many segments per grid cell on average (sizes the static grid's cell).
