@@ -23,7 +23,7 @@ import re
 from dataclasses import dataclass
 from typing import Any
 
-import msgpack
+import msgspec
 import numpy as np
 
 SCHEMA_VERSION = 1
@@ -133,9 +133,15 @@ def parse_device_key(key: str) -> DeviceKey:
 # ------------------------------------------------------------------------------------------
 # Encoding
 # ------------------------------------------------------------------------------------------
+#: msgspec's msgpack codec: the same bytes as msgpack-python's ``packb(use_bin_type=True)``
+#: (a test checks), three times faster each way, which the lockstep path pays every step.
+_ENCODE = msgspec.msgpack.Encoder().encode
+_DECODE = msgspec.msgpack.Decoder().decode
+
+
 def pack(msg: dict[str, Any]) -> bytes:
     """A schema message -> bytes (adds the version)."""
-    return msgpack.packb({"v": SCHEMA_VERSION, **msg}, use_bin_type=True)
+    return _ENCODE({"v": SCHEMA_VERSION, **msg})
 
 
 def unpack(data: bytes | bytearray | memoryview | None, what: str = "payload") -> dict[str, Any]:
@@ -147,8 +153,8 @@ def unpack(data: bytes | bytearray | memoryview | None, what: str = "payload") -
     if len(data) > MAX_PAYLOAD:
         raise WireError(f"{what}: {len(data)} bytes is over the {MAX_PAYLOAD} byte limit")
     try:
-        msg = msgpack.unpackb(bytes(data), raw=False, strict_map_key=True)
-    except Exception as e:  # msgpack raises several unrelated types
+        msg = _DECODE(data)
+    except Exception as e:  # msgspec.DecodeError, or a malformed extension type
         raise WireError(f"{what}: not msgpack ({type(e).__name__})") from None
     if not isinstance(msg, dict):
         raise WireError(f"{what}: expected a msgpack map, got {type(msg).__name__}")

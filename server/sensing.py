@@ -39,13 +39,15 @@ class FusedPlan:
     local: np.ndarray  # (R, 3) ray origins and headings in their robots' frames
     slot: np.ndarray  # (R,) carrying robot (-1 static)
     length: np.ndarray  # (R,) m
-    mask: tuple  # RayCaster.fused_plan: (columns, mask, segment terms or None)
+    mask: tuple | None  # RayCaster.fused_plan: (columns, mask, terms); None: compiled caster
     parts: tuple[Part, ...]
+    z: np.ndarray | None = None  # (R,) ray heights (the compiled caster's batch)
+    kind: np.ndarray | None = None  # (R,) ray kinds (the compiled caster's batch)
 
     @property
     def static_only(self) -> bool:
         """Every segment the batch can hit is static: robot bodies need not move for it."""
-        return self.mask[2] is not None
+        return self.mask is not None and self.mask[2] is not None
 
 
 class Sensing:
@@ -76,10 +78,21 @@ class Sensing:
             n += len(a.local)
         if n == 0:
             return None
+        arrays = [p.array for p in parts]
+        compiled = getattr(self.caster, "compiled", False)
+        if compiled:  # one call casts any number of rays of any kinds
+            return FusedPlan(
+                np.vstack([a.local for a in arrays]),
+                np.concatenate([a.slot for a in arrays]),
+                np.concatenate([a.length for a in arrays]),
+                None,
+                tuple(parts),
+                np.concatenate([a.z for a in arrays]),
+                np.concatenate([np.full(len(a.local), a.ray_kind) for a in arrays]),
+            )
         self.caster.update(start_poses)
         if n * len(self.caster.current.edges) > raycast.BRUTE_FORCE_MAX_PAIRS:
             return None
-        arrays = [p.array for p in parts]
         rays = raycast.Rays(
             np.zeros(n),
             np.zeros(n),
@@ -108,7 +121,11 @@ class Sensing:
             ox, oy, ang = raycast.place_rays(plan.local, plan.slot, poses)
             for p in plan.parts:
                 ang[p.start : p.stop] = p.array.perturb(ang[p.start : p.stop], rng)
-            h = self.caster.first_hits_masked(ox, oy, ang, plan.length, plan.mask)
+            if plan.mask is None:
+                rays = raycast.Rays(ox, oy, ang, plan.length, plan.z, plan.slot, plan.kind)
+                h = self.caster.first_hits(rays)
+            else:
+                h = self.caster.first_hits_masked(ox, oy, ang, plan.length, plan.mask)
             for p in plan.parts:
                 s = slice(p.start, p.stop)
                 part = raycast.Hits(h.dist[s], h.seg[s])

@@ -28,6 +28,10 @@ from .models.position import PositionArray, PositionModel
 from .models.ranger import RangerModel, RangerReading
 from .physics import Physics
 from .raycast import RayCaster
+
+#: The ray casters a World can use: the compiled one (default), and the numpy reference
+#: (``ZENSTAGE_CASTER=numpy``, or ``load(..., caster="numpy")``; ``zenstage bench`` compares).
+CASTERS = ("compiled", "numpy")
 from .sensing import Sensing
 from .worldfile import WorldFile, WorldFileError
 
@@ -70,8 +74,11 @@ class Episode:
 class World:
     """A simulated Stage world. Build with :func:`load` or ``World(WorldFile)``."""
 
-    def __init__(self, wf: WorldFile, seed: int = 0) -> None:
+    def __init__(self, wf: WorldFile, seed: int = 0, caster: str | None = None) -> None:
         self.wf = wf
+        self.caster_kind = caster or os.environ.get("ZENSTAGE_CASTER", "compiled")
+        if self.caster_kind not in CASTERS:
+            raise ValueError(f"caster must be one of {', '.join(CASTERS)}, got {caster!r}")
         w = wf.world
         self.path = wf.path
         self.name = w.read_string("name", os.path.splitext(os.path.basename(wf.path))[0])
@@ -135,7 +142,12 @@ class World:
             self.static_parts, sc.mover_parts(), active, np.array(extent), self.resolution
         )
         self.physics.attach()
-        self.caster = RayCaster(*sc.ray_segments(), len(self.positions))
+        if self.caster_kind == "compiled":
+            from .fastcast import CompiledCaster  # numba: imported only when used
+
+            self.caster = CompiledCaster(*sc.ray_segments(), len(self.positions))
+        else:
+            self.caster = RayCaster(*sc.ray_segments(), len(self.positions))
         arrays: dict[str, object] = {}
         rows: dict[int, tuple[object, int]] = {}
         for name, kind in KINDS.items():
@@ -365,6 +377,6 @@ class World:
         return (*allp.min(axis=0), *allp.max(axis=0))
 
 
-def load(path: str, seed: int = 0) -> World:
+def load(path: str, seed: int = 0, caster: str | None = None) -> World:
     """Load and build a world file. Raises WorldFileError with a one-line message."""
-    return World(worldfile.load(path), seed)
+    return World(worldfile.load(path), seed, caster)

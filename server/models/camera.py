@@ -135,8 +135,8 @@ class CameraArray:
     def prepare(self, caster: RayCaster, start_poses: np.ndarray) -> None:
         """A precomputed mask over static segments, when rays x segments is small enough."""
         self.plan = None
-        if len(self.local) == 0:
-            return
+        if len(self.local) == 0 or getattr(caster, "compiled", False):
+            return  # the compiled caster needs no plan
         caster.update(start_poses)
         if len(self.local) * len(caster.current.edges) <= BRUTE_FORCE_MAX_PAIRS:
             plan = caster.fused_plan(caster.static_mask(self.rays()))
