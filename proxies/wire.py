@@ -135,7 +135,14 @@ def parse_device_key(key: str) -> DeviceKey:
 # ------------------------------------------------------------------------------------------
 #: msgspec's msgpack codec: the same bytes as msgpack-python's ``packb(use_bin_type=True)``
 #: (a test checks), three times faster each way, which the lockstep path pays every step.
-_ENCODE = msgspec.msgpack.Encoder().encode
+def _numpy_scalar(obj: Any) -> Any:
+    """numpy scalars as the Python numbers msgpack-python writes for them (float64 is a float)."""
+    if isinstance(obj, np.generic):
+        return obj.item()
+    raise TypeError(f"cannot encode {type(obj).__name__}")
+
+
+_ENCODE = msgspec.msgpack.Encoder(enc_hook=_numpy_scalar).encode
 _DECODE = msgspec.msgpack.Decoder().decode
 
 

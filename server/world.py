@@ -28,12 +28,12 @@ from .models.position import PositionArray, PositionModel
 from .models.ranger import RangerModel, RangerReading
 from .physics import Physics
 from .raycast import RayCaster
+from .sensing import Sensing
+from .worldfile import WorldFile, WorldFileError
 
 #: The ray casters a World can use: the compiled one (default), and the numpy reference
 #: (``ZENSTAGE_CASTER=numpy``, or ``load(..., caster="numpy")``; ``zenstage bench`` compares).
 CASTERS = ("compiled", "numpy")
-from .sensing import Sensing
-from .worldfile import WorldFile, WorldFileError
 
 #: Stage's world defaults (libstage/world.cc).
 DEFAULT_INTERVAL_SIM_MS = 100.0
