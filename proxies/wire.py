@@ -143,7 +143,9 @@ def _numpy_scalar(obj: Any) -> Any:
 
 
 _ENCODE = msgspec.msgpack.Encoder(enc_hook=_numpy_scalar).encode
-_DECODE = msgspec.msgpack.Decoder().decode
+#: A message is a map of string keys, as msgpack-python's ``strict_map_key`` had it (msgspec
+#: would otherwise take array keys as tuples, and a fuzzed ``{(1, 2): 3, "v": 1}`` would pass).
+_DECODE = msgspec.msgpack.Decoder(dict[str, Any]).decode
 
 
 def pack(msg: dict[str, Any]) -> bytes:
@@ -161,6 +163,8 @@ def unpack(data: bytes | bytearray | memoryview | None, what: str = "payload") -
         raise WireError(f"{what}: {len(data)} bytes is over the {MAX_PAYLOAD} byte limit")
     try:
         msg = _DECODE(data)
+    except msgspec.ValidationError:
+        raise WireError(f"{what}: expected a msgpack map with string keys") from None
     except Exception as e:  # msgspec.DecodeError, or a malformed extension type
         raise WireError(f"{what}: not msgpack ({type(e).__name__})") from None
     if not isinstance(msg, dict):

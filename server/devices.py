@@ -204,6 +204,8 @@ class DeviceServer:
             return self.clock()
         if req == wire.SIM_SNAPSHOT:
             robot = msg.get("robot")
+            if robot is not None and not isinstance(robot, str):
+                raise wire.WireError(f"{what}: 'robot' must be a robot name")
             if robot is not None and robot not in self.by_robot:
                 raise wire.WireError(f"{what}: unknown robot {robot!r}")
             return wire.pack({"messages": self.all_data(robot)})

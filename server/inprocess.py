@@ -11,7 +11,11 @@ from __future__ import annotations
 from ..proxies import wire
 from ..proxies.transport import PlayerError
 from .devices import DeviceServer
+from .lockstep import Lockstep
 from .world import World
+
+#: The one lockstep client of an in-process transport.
+CLIENT = "in-process"
 
 
 class InProcessTransport:
@@ -22,6 +26,7 @@ class InProcessTransport:
     def __init__(self, world: World, name: str | None = None) -> None:
         self.world = world
         self.dev = DeviceServer(world, name or world.name)
+        self.lockstep = Lockstep(self.dev)
         self.prefix = self.dev.prefix
         self._deliver = None
         self._robot: str | None = None
@@ -53,11 +58,14 @@ class InProcessTransport:
             raise PlayerError("PlayerClient", str(e)) from None
 
     def ready(self, tick: int, cmds: list[tuple[str, bytes]]) -> None:
-        for key, payload in cmds:
-            self.command(key, payload)
-        if tick >= self.dev.tick and not self.world.done:
-            self.world.step()
-            self.dev.tick += 1
+        ls = self.lockstep
+        try:
+            ls.apply(cmds)
+        except wire.WireError as e:
+            raise PlayerError("PlayerClient", str(e)) from None
+        ls.mark(CLIENT, tick)
+        if ls.all_ready((CLIENT,)):
+            ls.advance()
         self._publish()
 
     def _publish(self) -> None:

@@ -25,6 +25,7 @@ import zenoh
 
 from ..proxies import wire
 from .devices import DeviceServer
+from .lockstep import Lockstep
 from .world import World
 
 #: Lockstep must not lose a step's data: publishers block rather than drop when queues fill.
@@ -105,13 +106,13 @@ class Service:
             self.dev = DeviceServer(world, self.prefix)
         except ValueError as e:
             raise ServiceError(str(e)) from None
+        self.lockstep = Lockstep(self.dev)
         self.lock = threading.RLock()
         self.cond = threading.Condition(self.lock)
         #: The lockstep clients the clock waits for: those whose liveliness token is up, and
         #: those that asked for a lockstep snapshot and have JOIN_GRACE to show theirs.
         self.sync_clients: set[str] = set()
         self.joining: dict[str, float] = {}  # client -> deadline (time.monotonic())
-        self.ready: dict[str, int] = {}
         self.dropped: Counter[str] = Counter()
         self._logged: set[str] = set()
         self._stop = threading.Event()
@@ -198,16 +199,9 @@ class Service:
             with self.cond:
                 if client not in self.sync_clients:  # not an impostor's clock, nor its commands
                     raise wire.WireError(f"ready: {client!r} is not a lockstep client")
-                for item in cmds:
-                    try:
-                        if not (isinstance(item, list) and len(item) == 2):
-                            raise wire.WireError("ready: each command must be [key, payload]")
-                        self.dev.command(item[0], item[1])
-                    except Exception as e:  # a bad command is dropped, the others still apply
-                        self._drop(
-                            f"{item[0] if isinstance(item, list) else item} ({client})", str(e)
-                        )
-                self.ready[client] = max(tick, self.ready.get(client, -1))
+                # a bad command is dropped, the others still apply
+                self.lockstep.apply(cmds, lambda key, why: self._drop(f"{key} ({client})", why))
+                self.lockstep.mark(client, tick)
                 self._step_if_ready()
         except wire.WireError as e:
             self._drop(source, str(e))
@@ -233,7 +227,7 @@ class Service:
             self.joining.pop(client, None)
             if sample.kind == zenoh.SampleKind.DELETE:
                 self.sync_clients.discard(client)
-                self.ready.pop(client, None)
+                self.lockstep.forget(client)
             else:
                 self.sync_clients.add(client)
             self._step_if_ready()
@@ -245,7 +239,7 @@ class Service:
         for c in late:
             del self.joining[c]
             self.sync_clients.discard(c)
-            self.ready.pop(c, None)
+            self.lockstep.forget(c)
             self._drop(
                 f"{wire.sim_request_key(self.prefix, wire.SIM_SNAPSHOT)} ({c})",
                 f"lockstep client {c!r} never showed its liveliness token",
@@ -286,7 +280,9 @@ class Service:
                     {
                         "dropped": dict(self.dropped),
                         "tick": self.dev.tick,
-                        "sync_clients": {c: self.ready.get(c, -1) for c in self.sync_clients},
+                        "sync_clients": {
+                            c: self.lockstep.marks.get(c, -1) for c in self.sync_clients
+                        },
                     }
                 )
             out = self.dev.sim_request(req, payload)
@@ -332,14 +328,10 @@ class Service:
             self.cond.notify_all()  # the main loop handles the episode's end (quit_time)
 
     def _all_ready(self) -> bool:
-        t = self.dev.tick
-        return bool(self.sync_clients) and all(
-            self.ready.get(c, -1) >= t for c in self.sync_clients
-        )
+        return self.lockstep.all_ready(self.sync_clients)
 
     def _advance(self) -> None:
-        self.world.step()
-        self.dev.tick += 1
+        self.lockstep.advance()
         self._publish()
 
     def run(self) -> int:
