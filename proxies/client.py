@@ -134,16 +134,24 @@ class PlayerClient:
             with self._cond:  # e.g. the transport waking a Read whose server went away
                 self._cond.notify_all()
             return
-        parts = key.split("/")
-        if key.endswith("/bundle"):
+        k = wire.parse_key(key)
+        if k.kind == wire.K_BUNDLE:
             self._deliver_bundle(msg)
             return
         with self._cond:
-            if key.endswith("/sim/clock"):
+            if k.kind == wire.K_CLOCK:
                 if self._clock_in is None or msg.get("tick", -1) >= self._clock_in.get("tick", -1):
                     self._clock_in = msg
-            elif len(parts) == 5 and parts[1] == getattr(self, "robot", None):
-                self._store((parts[2], int(parts[3])), msg)
+            elif (
+                k.kind == wire.K_DEVICE
+                and k.leaf == "data"
+                and k.robot == getattr(self, "robot", None)
+            ):
+                try:
+                    d = wire.parse_device_key(key)
+                except wire.WireError:
+                    return
+                self._store((d.interface, d.index), msg)
             else:
                 return
             self._cond.notify_all()

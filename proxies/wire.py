@@ -97,6 +97,56 @@ def client_token(prefix: str, client: str, sync: bool) -> str:
     return f"{prefix}/alive/{'sync' if sync else 'client'}/{client}"
 
 
+#: What a key is (``Key.kind``).
+K_DEVICE, K_BUNDLE, K_CLOCK, K_READY, K_SIM_REQUEST, K_TOKEN, K_OTHER = (
+    "device",
+    "bundle",
+    "clock",
+    "ready",
+    "sim_request",
+    "token",
+    "other",
+)
+
+
+@dataclass(frozen=True)
+class Key:
+    """Any zenstage key, classified (see :func:`parse_key`)."""
+
+    kind: str
+    prefix: str
+    robot: str | None = None  # device and bundle keys
+    name: str | None = None  # a simulation request's name, a token's client (or "server")
+    leaf: str | None = None  # a device key's last part: data, cmd, req
+
+
+def parse_key(key: str) -> Key:
+    """Which of the grammar's keys ``key`` is, without judging its device (see
+    :func:`parse_device_key`)."""
+    parts = key.split("/")
+    n = len(parts)
+    p = parts[0]
+    if n == 2 and parts[1] == "bundle":
+        return Key(K_OTHER, p)
+    if n == 3 and parts[2] == "bundle":
+        return Key(K_BUNDLE, p, robot=parts[1])
+    if n == 3 and parts[1] == "sim" and parts[2] == "clock":
+        return Key(K_CLOCK, p)
+    if n == 3 and parts[1] == "sim" and parts[2] == "ready":
+        return Key(K_READY, p)
+    if n == 4 and parts[1] == "sim" and parts[2] == "req":
+        return Key(K_SIM_REQUEST, p, name=parts[3])
+    if n == 3 and parts[1] == "alive" and parts[2] == "server":
+        return Key(K_TOKEN, p, name="server")
+    if n == 4 and parts[1] == "alive" and parts[2] in ("sync", "client"):
+        return Key(K_TOKEN, p, name=parts[3])
+    if n == 5 and parts[4] in ("data", "cmd"):
+        return Key(K_DEVICE, p, robot=parts[1], leaf=parts[4])
+    if n == 6 and parts[4] == "req":
+        return Key(K_DEVICE, p, robot=parts[1], leaf="req")
+    return Key(K_OTHER, p)
+
+
 @dataclass(frozen=True)
 class DeviceKey:
     """A parsed ``<p>/<robot>/<interface>/<index>/<leaf>[/<req>]`` key."""

@@ -4,29 +4,21 @@ from __future__ import annotations
 
 import atexit
 import contextlib
-import json
 import threading
 import time
 import weakref
 
 import zenoh
 
-from . import wire
+from . import wire, zconfig
 from .transport import PlayerError
 
 
 def _config(endpoint: str, file: str | None) -> zenoh.Config:
-    if file:
-        try:
-            cfg = zenoh.Config.from_file(file)
-        except Exception as e:
-            raise PlayerError("PlayerClient", f"{file}: not a usable Zenoh config ({e})") from None
-    else:
-        cfg = zenoh.Config()
-        cfg.insert_json5("scouting/multicast/enabled", "false")
-    cfg.insert_json5("mode", '"client"')
-    cfg.insert_json5("connect/endpoints", json.dumps([endpoint]))
-    return cfg
+    try:
+        return zconfig.config("client", connect=[endpoint], file=file)
+    except zconfig.ConfigError as e:
+        raise PlayerError("PlayerClient", str(e)) from None
 
 
 #: The error reply Zenoh itself gives a query nobody answered in time.
@@ -88,7 +80,7 @@ class ZenohTransport:
         while True:
             left = max(0.05, deadline - time.monotonic())
             replies = self.session.liveliness().get("*/alive/server", timeout=min(left, 0.5))
-            servers = sorted({str(r.ok.key_expr).split("/")[0] for r in replies if r.ok})
+            servers = sorted({wire.parse_key(str(r.ok.key_expr)).prefix for r in replies if r.ok})
             if (self.name and self.name in servers) or (not self.name and servers):
                 break
             if time.monotonic() >= deadline:

@@ -41,10 +41,10 @@ class InProcessTransport:
 
     def request(self, key: str, payload: bytes, timeout: float) -> bytes:
         try:
-            parts = key.split("/")
-            if len(parts) == 4 and parts[1] == "sim" and parts[2] == "req":
-                out = self.dev.sim_request(parts[3], payload)
-                if parts[3] == wire.SIM_RESET:
+            k = wire.parse_key(key)
+            if k.kind == wire.K_SIM_REQUEST:
+                out = self.dev.sim_request(k.name, payload)
+                if k.name == wire.SIM_RESET:
                     self._publish()
                 return out
             return self.dev.request(key, payload)

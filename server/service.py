@@ -14,7 +14,6 @@ dies of input. The simulation is only touched under ``self.lock``.
 from __future__ import annotations
 
 import contextlib
-import json
 import sys
 import threading
 import time
@@ -23,7 +22,7 @@ from dataclasses import dataclass
 
 import zenoh
 
-from ..proxies import wire
+from ..proxies import wire, zconfig
 from .devices import DeviceServer
 from .lockstep import Lockstep
 from .world import World
@@ -70,28 +69,11 @@ def zenoh_config(
     connect: list[str] | None = None,
     file: str | None = None,
 ) -> zenoh.Config:
-    """A Zenoh config: ``file`` (JSON5) if given, else loopback-only with no scouting."""
-    if file:
-        try:
-            cfg = zenoh.Config.from_file(file)
-        except Exception as e:
-            raise ServiceError(f"{file}: not a usable Zenoh config ({e})") from None
-    else:
-        cfg = zenoh.Config()
-        cfg.insert_json5("scouting/multicast/enabled", "false")
-        cfg.insert_json5("scouting/gossip/enabled", "true")
-    cfg.insert_json5("mode", json.dumps(mode))
-    for what, endpoints in (("listen", listen), ("connect", connect)):
-        if not endpoints:
-            continue
-        try:
-            cfg.insert_json5(f"{what}/endpoints", json.dumps(endpoints))
-        except Exception:
-            raise ServiceError(
-                f"cannot {what} on {', '.join(endpoints)}: not a Zenoh endpoint "
-                "(expected e.g. tcp/127.0.0.1:7447)"
-            ) from None
-    return cfg
+    """A Zenoh config (``proxies/zconfig.py``); a bad one is a ServiceError."""
+    try:
+        return zconfig.config(mode, listen, connect, file)
+    except zconfig.ConfigError as e:
+        raise ServiceError(str(e)) from None
 
 
 class Service:
@@ -214,15 +196,15 @@ class Service:
         if key == self._ready_key:
             self._on_ready(sample)
             return
-        parts = key.split("/")
-        if len(parts) == 5 and parts[4] == "cmd":
+        k = wire.parse_key(key)
+        if k.kind == wire.K_DEVICE and k.leaf == "cmd":
             self._on_command(sample)
             return
-        reason = "clients do not publish data" if parts[-1] in ("data", "clock") else "unknown key"
-        self._drop(key, reason)
+        published = k.kind in (wire.K_CLOCK, wire.K_BUNDLE) or k.leaf == "data"
+        self._drop(key, "clients do not publish data" if published else "unknown key")
 
     def _on_token(self, sample: zenoh.Sample) -> None:
-        client = str(sample.key_expr).rsplit("/", 1)[-1]
+        client = wire.parse_key(str(sample.key_expr)).name
         with self.cond:
             self.joining.pop(client, None)
             if sample.kind == zenoh.SampleKind.DELETE:
@@ -265,7 +247,7 @@ class Service:
 
     def _on_sim_request(self, query: zenoh.Query) -> None:
         def handle(key: str, payload: bytes | None) -> bytes:
-            req = key.rsplit("/", 1)[-1]
+            req = wire.parse_key(key).name
             if req == wire.SIM_SNAPSHOT:
                 out = self.dev.sim_request(req, payload)  # checks the request first
                 msg = wire.unpack(payload, "snapshot")
