@@ -159,12 +159,11 @@ class PlayerClient:
     def _deliver_bundle(self, msg: dict) -> None:
         """A robot's whole step in one message: every device's data and the clock."""
         try:
-            decoded = [
-                ((str(i), int(n)), wire.unpack(p, "bundle entry"))
-                for i, n, p in msg.get("devices", [])
-            ]
+            decoded = [((str(i), int(n)), m) for i, n, m in msg.get("devices", [])]
+            if not all(isinstance(m, dict) for _, m in decoded):
+                return
             clock = dict(msg["clock"], v=wire.SCHEMA_VERSION)
-        except (wire.WireError, KeyError, TypeError, ValueError):
+        except (KeyError, TypeError, ValueError):
             return
         with self._cond:
             for dev, m in decoded:

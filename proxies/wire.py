@@ -26,7 +26,7 @@ from typing import Any
 import msgspec
 import numpy as np
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2  # 2: a bundle's device entries are maps, not packed messages
 #: Largest payload a server accepts (bytes). Chosen: a 640x480 RGB image is 0.9 MB.
 MAX_PAYLOAD = 4 * 1024 * 1024
 DEFAULT_PORT = 7447

@@ -1,9 +1,10 @@
 """The one builder of Zenoh configurations, for servers and clients alike.
 
 Without a file: loopback-only defaults, multicast scouting off (no UDP on 224.0.0.224 and no
-port on 0.0.0.0), gossip on for a router, the given mode and endpoints. With ``--zenoh-config FILE`` (a full
-Zenoh JSON5 configuration: routers, TLS, authentication, access control) that file is the base;
-the mode and the endpoints given on the command line are written over it.
+port on 0.0.0.0), gossip on for a router, the given mode and endpoints. With
+``--zenoh-config FILE`` (a full Zenoh JSON5 configuration: routers, TLS, authentication, access
+control) that file is the base; the mode and the endpoints given on the command line are
+written over it.
 """
 
 from __future__ import annotations

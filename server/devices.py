@@ -92,9 +92,12 @@ class DeviceServer:
 
     def data(self, d: Device) -> bytes:
         """The current data message of one device."""
+        return wire.pack(self._body(d))
+
+    def _body(self, d: Device) -> dict:
         w = self.world
         head = {"tick": self.tick, "step": w.step_count, "time": w.time}
-        return wire.pack({**head, **INTERFACES[d.interface].data(self, d)})
+        return {**head, **INTERFACES[d.interface].data(self, d)}
 
     def clock_dict(self) -> dict:
         w = self.world
@@ -106,13 +109,18 @@ class DeviceServer:
             "episode": episode_dict(w),
         }
 
-    def robot_data(self, robot: str) -> tuple[list[tuple[str, bytes]], bytes]:
-        """A robot's per-device (key, payload) messages and the bundle of them with the clock."""
+    def robot_data(
+        self, robot: str, per_device: bool = True
+    ) -> tuple[list[tuple[str, bytes]], bytes]:
+        """A robot's step: its per-device (key, payload) messages (only if ``per_device``: a
+        step packs what someone listens to) and the bundle of every device's data with the
+        clock, packed once (what a PlayerClient reads: one message per robot per step)."""
         msgs, entries = [], []
         for d in self.by_robot[robot]:
-            payload = self.data(d)
-            msgs.append((self.key(d), payload))
-            entries.append([d.interface, d.index, payload])
+            body = self._body(d)
+            entries.append([d.interface, d.index, body])
+            if per_device:
+                msgs.append((self.key(d), wire.pack(body)))
         bundle = wire.pack({"tick": self.tick, "clock": self.clock_dict(), "devices": entries})
         return msgs, bundle
 

@@ -70,7 +70,7 @@ class InProcessTransport:
 
     def _publish(self) -> None:
         if self._deliver is not None and self._robot is not None:
-            _msgs, bundle = self.dev.robot_data(self._robot)
+            _msgs, bundle = self.dev.robot_data(self._robot, per_device=False)
             self._deliver(wire.bundle_key(self.prefix, self._robot), bundle)
 
     def server_alive(self) -> bool:

@@ -283,7 +283,8 @@ class Service:
             bkey = wire.bundle_key(self.prefix, robot)
             if not (listening[bkey] or any(listening[self.dev.key(d)] for d in devs)):
                 continue
-            msgs, bundle = self.dev.robot_data(robot)
+            per_device = any(listening[self.dev.key(d)] for d in devs)
+            msgs, bundle = self.dev.robot_data(robot, per_device)
             for key, payload in msgs:
                 if listening[key]:
                     self.publishers[key].put(payload)

@@ -270,7 +270,7 @@ def fuzz_payload(rng: random.Random, key: str) -> bytes:
     if kind == 1:  # valid msgpack, not a map
         return msgpack.packb(rng.choice([None, 1, -5, "x", [1, 2], 3.5, b"raw", True]))
     if kind == 2:  # a map without or with a wrong schema version
-        v = rng.choice([None, 0, 2, 99, "1", 1.0001, [1], -1])
+        v = rng.choice([None, 0, wire.SCHEMA_VERSION - 1, 99, "1", 1.0001, [1], -1])
         m = {"vel": [0.1, 0.0, 0.0], "pos": [1.0, 1.0, 0.0], "seed": 1, "name": "r0"}
         if v is not None:
             m["v"] = v
@@ -290,46 +290,61 @@ def fuzz_payload(rng: random.Random, key: str) -> bytes:
                 "client",
             ]
         )
-        m = {"v": 1, field: rng.choice(bad)}
+        m = {"v": wire.SCHEMA_VERSION, field: rng.choice(bad)}
         if key.endswith("/reset") and field == "seed":
             m["seed"] = rng.choice(["a", -1, -(2**63), 1.5, True, None, [1], math.nan])
         elif key.endswith("/reset"):
             m["seed"] = "not a seed"
         return msgpack.packb(m)
     if kind == 4:  # version 1 with fields missing or unknown
-        m = {"v": 1, rng.choice(["zzz", "Vel", "", "x" * 100]): 1}
+        m = {"v": wire.SCHEMA_VERSION, rng.choice(["zzz", "Vel", "", "x" * 100]): 1}
         if key.endswith("/reset"):
             m["seed"] = -7
         if key.endswith("/snapshot"):
             m.update(robot="r9", client="fuzz", sync=True)
         return msgpack.packb(m)
     if kind == 5:  # truncated msgpack
-        full = msgpack.packb({"v": 1, "vel": [0.1, 0.2, 0.3], "pad": "p" * 20})
+        full = msgpack.packb({"v": wire.SCHEMA_VERSION, "vel": [0.1, 0.2, 0.3], "pad": "p" * 20})
         return full[: rng.randrange(1, len(full))]
     if kind == 6:  # a map with non-string keys (msgpack allows them)
-        return msgpack.packb({1: 2, "v": 1, (1, 2): 3}, strict_types=False)
+        return msgpack.packb({1: 2, "v": wire.SCHEMA_VERSION, (1, 2): 3}, strict_types=False)
     return b""  # empty
 
 
 def ready_payload(rng: random.Random) -> bytes:
     """Malformed or impostor 'done with step k' messages (clients that never registered)."""
     cases = [
-        {"v": 1},
-        {"v": 1, "client": 5, "tick": 0, "cmds": []},
-        {"v": 1, "client": "fuzz", "tick": "0", "cmds": []},
-        {"v": 1, "client": "fuzz", "tick": 0, "cmds": "x"},
-        {"v": 1, "client": f"fuzz{rng.randrange(100)}", "tick": rng.randrange(10**6), "cmds": []},
-        {"v": 1, "client": "fuzz", "tick": 2**63 - 1, "cmds": [[1, 2]]},
-        {"v": 1, "client": "fuzz", "tick": 3, "cmds": [["s1/r0/position2d/0/cmd", 5]]},
-        {"v": 1, "client": "fuzz", "tick": 3, "cmds": [["s1/r0/position2d/0/cmd", b"\x00"]]},
+        {"v": wire.SCHEMA_VERSION},
+        {"v": wire.SCHEMA_VERSION, "client": 5, "tick": 0, "cmds": []},
+        {"v": wire.SCHEMA_VERSION, "client": "fuzz", "tick": "0", "cmds": []},
+        {"v": wire.SCHEMA_VERSION, "client": "fuzz", "tick": 0, "cmds": "x"},
         {
-            "v": 1,
+            "v": wire.SCHEMA_VERSION,
+            "client": f"fuzz{rng.randrange(100)}",
+            "tick": rng.randrange(10**6),
+            "cmds": [],
+        },
+        {"v": wire.SCHEMA_VERSION, "client": "fuzz", "tick": 2**63 - 1, "cmds": [[1, 2]]},
+        {
+            "v": wire.SCHEMA_VERSION,
+            "client": "fuzz",
+            "tick": 3,
+            "cmds": [["s1/r0/position2d/0/cmd", 5]],
+        },
+        {
+            "v": wire.SCHEMA_VERSION,
+            "client": "fuzz",
+            "tick": 3,
+            "cmds": [["s1/r0/position2d/0/cmd", b"\x00"]],
+        },
+        {
+            "v": wire.SCHEMA_VERSION,
             "client": "fuzz",
             "tick": 3,
             "cmds": [["s1/r0/position2d/0/cmd", wire.pack({"vel": [0.5, 0.0, 0.0]})]],
         },
-        {"v": 1, "client": "fuzz", "tick": -1, "cmds": [["nonsense", b""]] * 50},
-        {"v": 2, "client": "fuzz", "tick": 0, "cmds": []},
+        {"v": wire.SCHEMA_VERSION, "client": "fuzz", "tick": -1, "cmds": [["nonsense", b""]] * 50},
+        {"v": wire.SCHEMA_VERSION + 1, "client": "fuzz", "tick": 0, "cmds": []},
     ]
     if rng.random() < 0.5:
         return msgpack.packb(rng.choice(cases))
