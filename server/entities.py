@@ -167,17 +167,21 @@ class Entity:
 
     def read_tuple(self, name: str, fmt: str, default: tuple) -> tuple:
         """Read a tuple; ``fmt`` gives each element's kind: ``f`` number, ``l`` length,
-        ``a`` angle, ``s`` string. Missing trailing elements keep their defaults (Stage)."""
+        ``a`` angle, ``s`` string. Missing trailing elements keep their defaults, and values
+        beyond those used are ignored with a warning, as Stage reads the first ones only (its
+        ``irobot.inc`` gives ``size`` four values)."""
         p = self.prop(name)
         if p is None:
             return tuple(default)
-        if len(p.values) > len(fmt):
-            raise WorldFileError(
-                p.values[len(fmt)].loc,
-                f"too many values for '{name}': expected at most {len(fmt)}, got {len(p.values)}",
+        values = p.values
+        if len(values) > len(fmt):
+            self.wf.warn(
+                values[len(fmt)].loc,
+                f"'{name}' has {len(values)} values; only the first {len(fmt)} are used",
             )
+            values = values[: len(fmt)]
         out = list(default)
-        for i, v in enumerate(p.values):
+        for i, v in enumerate(values):
             k = fmt[i]
             if k == "s":
                 if v.is_number:

@@ -165,13 +165,16 @@ class _Parser:
         t = toks[i + 1]
         if t.kind != "string":
             raise WorldFileError(t.loc, self._expected('a "file name" after include', t))
-        inc = os.path.join(os.path.dirname(path), t.text)
+        inc = find_file(t.text, path)
+        if inc is None:
+            raise WorldFileError(
+                t.loc,
+                f'cannot open include file "{t.text}" (looked for {looked_for(t.text, path)})',
+            )
         real = os.path.realpath(inc)
         if real in stack:
             chain = " -> ".join(os.path.basename(s) for s in (*stack, real))
             raise WorldFileError(t.loc, f'include cycle: "{t.text}" ({chain})')
-        if not os.path.isfile(inc):
-            raise WorldFileError(t.loc, f'cannot open include file "{t.text}" (looked for {inc})')
         self.parse_file(inc, stack, top)
         return i + 2
 
@@ -373,6 +376,32 @@ class WorldFile:
         for rc in raw.children:
             e.children.append(self._instantiate(rc, e, outer, depth + 1))
         return e
+
+
+def search_dirs(relative_to: str) -> list[str]:
+    """Where a file named in ``relative_to`` is looked for, in order (Stage's FileManager):
+    beside that file, then each directory of the ``STAGEPATH`` environment variable."""
+    dirs = [os.path.dirname(relative_to) or "."]
+    dirs += [d for d in os.environ.get("STAGEPATH", "").split(os.pathsep) if d]
+    return dirs
+
+
+def looked_for(name: str, relative_to: str) -> str:
+    """Where :func:`find_file` looked, for a message."""
+    if os.path.isabs(name):
+        return name
+    return ", ".join(os.path.join(d, name) for d in search_dirs(relative_to))
+
+
+def find_file(name: str, relative_to: str) -> str | None:
+    """The file ``name`` (an include, a bitmap) refers to, or None if there is none."""
+    if os.path.isabs(name):
+        return name if os.path.isfile(name) else None
+    for d in search_dirs(relative_to):
+        p = os.path.join(d, name)
+        if os.path.isfile(p):
+            return p
+    return None
 
 
 def load(path: str) -> WorldFile:

@@ -102,10 +102,6 @@ GOLDEN = [
     ("unknown_colour.world", '{path}:2:8: unknown colour "bluish" (expected an X11 name)'),
     ("string_for_number.world", "{path}:2:14: expected a number for 'size', got \"a\""),
     ("number_for_string.world", "{path}:2:13: expected a \"quoted string\" for 'name', got 5"),
-    (
-        "too_many_values.world",
-        "{path}:2:22: too many values for 'pose': expected at most 4, got 5",
-    ),
     ("negative_size.world", "{path}:2:8: size must be positive in x and y"),
     ("zero_size.world", "{path}:2:8: size must be positive in x and y"),
     ("bad_drive.world", '{path}:2:11: drive must be "diff", "omni" or "car", got "tank"'),
@@ -274,6 +270,14 @@ def test_warning_unused_property() -> None:
     path, w, warns = warnings_of("warn_unused_property.world")
     assert warns == [f"{path}:5: warning: property [laser_return2] is defined but not used"]
     assert "box" in w.by_name
+
+
+def test_warning_extra_tuple_values_are_ignored_as_stage_does() -> None:
+    # Stage reads the first values of a tuple and ignores the rest (irobot.inc's 4-value size)
+    path, w, warns = warnings_of("too_many_values.world")
+    assert warns == [f"{path}:2: warning: 'pose' has 5 values; only the first 4 are used"]
+    (m,) = w.models
+    assert m.pose2d == (1.0, 2.0, 0.0)
 
 
 def test_warning_unknown_model_type() -> None:

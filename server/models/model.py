@@ -9,12 +9,13 @@ placing the body needs only the model's global pose.
 from __future__ import annotations
 
 import os
+import zlib
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .. import colors, geometry
-from ..worldfile import Entity, WorldFileError
+from ..worldfile import Entity, WorldFileError, find_file, looked_for
 
 #: Stage's generic model defaults (libstage/model.cc doc block).
 DEFAULT_SIZE = (0.1, 0.1, 0.1)
@@ -65,17 +66,29 @@ class Block:
 
 
 def read_color(e: Entity, default: str) -> colors.RGBA:
-    """``color_rgba`` wins over ``color``; an unknown X11 name is an error at its line."""
+    """``color_rgba`` wins over ``color``; an unknown X11 name is an error at its line.
+
+    ``color "random"`` is Stage's random colour; here it is drawn from a generator seeded by
+    where the model stands in its file, so a world looks the same every time it loads.
+    """
     if e.has("color_rgba"):
         r, g, b, a = e.read_tuple("color_rgba", "ffff", (1.0, 0.0, 0.0, 1.0))
         return (r, g, b, a)
     name = e.read_string("color", default)
+    if name == RANDOM_COLOR:
+        seed = zlib.crc32(f"{os.path.basename(e.loc.path)}:{e.loc.line}:{e.loc.col}".encode())
+        r, g, b = np.random.default_rng(seed).random(3)
+        return (float(r), float(g), float(b), 1.0)
     c = colors.lookup(name)
     if c is None:
         raise WorldFileError(e.where("color"), f'unknown colour "{name}" (expected an X11 name)')
     if e.has("color_rgba"):
         e.touch("color_rgba")
     return c
+
+
+#: Stage's ``color "random"`` (libstage/model_load.cc picks a random colour).
+RANDOM_COLOR = "random"
 
 
 @dataclass
@@ -186,10 +199,12 @@ def _load_body(m: Model, e: Entity) -> None:
     bitmap = e.read_string("bitmap", "")
     seg_px = np.zeros((0, 4))
     if bitmap:
-        path = os.path.join(os.path.dirname(e.where("bitmap").path), bitmap)
-        if not os.path.isfile(path):
+        where = e.where("bitmap").path
+        path = find_file(bitmap, where)
+        if path is None:
             raise WorldFileError(
-                e.where("bitmap"), f'cannot open bitmap file "{bitmap}" (looked for {path})'
+                e.where("bitmap"),
+                f'cannot open bitmap file "{bitmap}" (looked for {looked_for(bitmap, where)})',
             )
         try:
             mask = geometry.load_bitmap_mask(path)
