@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from . import wire
+from .constants import PLAYER_DATAMODE_PULL, PLAYER_DATAMODE_PUSH
 from .transport import PlayerError, Transport
 
 #: Chosen defaults (seconds): how long to look for a server, a request's answer, a step's data.
@@ -317,6 +318,49 @@ class PlayerClient:
     def ReadIfWaiting(self) -> None:
         if self.Peek():
             self.Read()
+
+    def SetDataMode(self, mode: int) -> None:
+        """Player's data modes: PULL (``PLAYER_DATAMODE_PULL``, the default, as libplayerc++
+        sets it on connecting) is lockstep here, Read waits for the next step and holds the
+        clock until then; PUSH is a passive client that reads whatever step is newest and
+        never holds the clock."""
+        if mode not in (PLAYER_DATAMODE_PULL, PLAYER_DATAMODE_PUSH):
+            raise PlayerError(
+                "PlayerClient::SetDataMode",
+                f"mode must be PLAYER_DATAMODE_PULL ({PLAYER_DATAMODE_PULL}) or "
+                f"PLAYER_DATAMODE_PUSH ({PLAYER_DATAMODE_PUSH}), got {mode!r}",
+            )
+        sync = mode == PLAYER_DATAMODE_PULL
+        if sync == self.sync:
+            return
+        set_sync = getattr(self.transport, "set_sync", None)
+        if set_sync is None:
+            raise PlayerError(
+                "PlayerClient::SetDataMode", f"{self.transport.endpoint} is lockstep only"
+            )
+        if not sync:
+            for key, payload in self._pending.items():  # a passive client's commands go now
+                self.transport.command(key, payload)
+            self._pending.clear()
+        set_sync(self.robot, sync)
+        self.sync = sync
+
+    def GetDataMode(self) -> int:
+        return PLAYER_DATAMODE_PULL if self.sync else PLAYER_DATAMODE_PUSH
+
+    def SetReplaceRule(
+        self, replace: bool, type: int = -1, subtype: int = -1, interf: int = -1
+    ) -> None:
+        """Player's replace rule. zenstage keeps only the newest data of every device, which
+        is what ``SetReplaceRule(True, PLAYER_MSGTYPE_DATA)`` asks for; the rule is accepted
+        for any message type and kept (``GetReplaceRule``), and a request not to replace is
+        refused, since nothing queues old data here."""
+        if not replace:
+            raise PlayerError(
+                "PlayerClient::SetReplaceRule",
+                "zenstage always keeps only the newest data of each device (replace is true)",
+            )
+        self._replace_rule = (bool(replace), int(type), int(subtype), int(interf))
 
     def SetRequestTimeout(self, seconds: float) -> None:
         self._request_timeout = float(seconds)

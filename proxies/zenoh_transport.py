@@ -125,6 +125,15 @@ class ZenohTransport:
         )
         self._token = s.liveliness().declare_token(wire.client_token(p, self.client_id, sync))
 
+    def set_sync(self, robot: str, sync: bool) -> None:
+        """Become a lockstep (or a passive) client: the server follows the liveliness token."""
+        old = self._token
+        self._token = self.session.liveliness().declare_token(
+            wire.client_token(self.prefix, self.client_id, sync)
+        )
+        if old is not None:
+            old.undeclare()
+
     def request(self, key: str, payload: bytes, timeout: float) -> bytes:
         if not self.server_alive():
             raise PlayerError("PlayerClient", f"server {self.prefix} at {self.endpoint} is gone")
