@@ -1,13 +1,49 @@
-"""The ``zenstage`` command: render, sim, bench (serve, run, evolve, experiment come later)."""
+"""zenstage: Player/Stage on Eclipse Zenoh, and the idiotypic immune-network controller.
+
+Serve a Stage world's robots over Zenoh (serve), connect controllers to them (run, demo),
+draw and step worlds (render, sim), evolve e-puck behaviours (evolve), run the transfer
+experiment and look into it (experiment, analyze, calibrate), and measure it all (bench).
+``zenstage COMMAND --help`` describes each command and its options, with their defaults.
+"""
 
 from __future__ import annotations
 
 import argparse
 import sys
+from importlib import metadata
 
 from ..server.worldfile import WorldFileError
 
 EXIT_USER_ERROR = 2
+
+
+class Formatter(argparse.RawDescriptionHelpFormatter):
+    """Help with every option's default (an option without one says what happens instead),
+    and descriptions as written."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        d = action.default
+        quiet = d is None or d is False or d == argparse.SUPPRESS
+        if "%(default)" in text or quiet or not action.option_strings:
+            return text
+        shown = " ".join(map(str, d)) if isinstance(d, (list, tuple)) else d
+        return f"{text} (default: {shown})"
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with a one-line error: ``zenstage COMMAND: what is wrong`` and exit 2."""
+
+    def error(self, message: str):  # noqa: D401 - argparse's hook
+        print(f"{self.prog}: {message} (see {self.prog} --help)", file=sys.stderr)
+        raise SystemExit(EXIT_USER_ERROR)
+
+
+def version() -> str:
+    try:
+        return metadata.version("zenstage")
+    except metadata.PackageNotFoundError:  # pragma: no cover - run from a bare checkout
+        return "unknown"
 
 
 def _load_world(path: str, seed: int = 0, quiet: bool = False):
@@ -44,7 +80,10 @@ def cmd_sim(args: argparse.Namespace) -> int:
     print(f"world {w.name}: {steps} steps, sim time {w.time:.2f} s, seed {w.seed}")
     for r in w.positions:
         x, y, a = w.poses[r.slot]
-        stall = "stalled" if w.drive.stall[r.slot] else "moving"
+        if w.drive.stall[r.slot]:
+            stall = "stalled"
+        else:
+            stall = "moving" if abs(w.drive.vel[r.slot]).max() > 0 else "still"
         print(
             f"  {r.name:12s} x {x:8.3f}  y {y:8.3f}  a {a * 57.29577951308232:7.1f} deg  "
             f"{stall:7s}  collisions {int(w.drive.collisions[r.slot])}"
@@ -119,6 +158,20 @@ def cmd_run(args: argparse.Namespace) -> int:
     from ..proxies import PlayerClient, PlayerError
 
     path = args.controller
+    if args.show_help:  # the STL controller's options follow the run options
+        args.parser.print_help()
+        if path == "stl":
+            from ..client.stl.run import _parser as stl_parser
+
+            print()
+            stl_parser().print_help()
+        return 0
+    if path is None:
+        print(
+            "zenstage run: give a controller (PATH.py or stl; see zenstage run --help)",
+            file=sys.stderr,
+        )
+        return EXIT_USER_ERROR
     if path == "stl":  # the paper's controller: zenstage run stl --genome FILE ...
         from ..client.stl.run import main as stl_main
 
@@ -192,28 +245,35 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 def _add_run_options(p: argparse.ArgumentParser) -> None:
-    """The options evolve and experiment share: parameters, and where the runs go."""
+    """The options evolve, experiment and calibrate share: parameters, where the runs go."""
     p.add_argument("--params", help="a TOML file overriding client/stl/defaults.toml")
     where = p.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, help="local processes (default: all cores)")
+    where.add_argument("--workers", type=int, help="local processes (none given: all cores)")
     where.add_argument("--scheduler", help="a Dask scheduler, e.g. tcp://HOST:8786")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="zenstage", description=__doc__)
-    sub = p.add_subparsers(dest="command", required=True)
+GENOME_HELP = "genetic sequence file (none given: genomes/epuck-evolved.txt)"
 
-    r = sub.add_parser("render", help="draw a world file to a PNG")
-    r.add_argument("world")
-    r.add_argument("-o", "--output", default="world.png")
-    r.add_argument("--seed", type=int, default=0)
+
+def build_parser() -> argparse.ArgumentParser:
+    p = Parser(prog="zenstage", description=__doc__, formatter_class=Formatter)
+    p.add_argument("--version", action="version", version=f"zenstage {version()}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=Parser)
+
+    def command(name: str, text: str, **kw) -> argparse.ArgumentParser:
+        return sub.add_parser(name, help=text, description=text, formatter_class=Formatter, **kw)
+
+    r = command("render", "draw a world file to a PNG")
+    r.add_argument("world", help="a Stage world file")
+    r.add_argument("-o", "--output", default="world.png", help="the PNG to write")
+    r.add_argument("--seed", type=int, default=0, help="layout seed (place_random worlds)")
     r.add_argument("--sensors", action="store_true", help="draw rays, blobs and camera images")
     r.add_argument("-q", "--quiet", action="store_true", help="do not print warnings")
     r.set_defaults(func=cmd_render)
 
-    s = sub.add_parser("sim", help="step a world headless with constant robot speeds")
-    s.add_argument("world")
-    s.add_argument("--steps", type=int, default=100)
+    s = command("sim", "step a world headless with constant robot speeds")
+    s.add_argument("world", help="a Stage world file")
+    s.add_argument("--steps", type=int, default=100, help="steps of interval_sim to run")
     s.add_argument(
         "--speed",
         type=float,
@@ -223,51 +283,58 @@ def build_parser() -> argparse.ArgumentParser:
         help="forward speed (m/s) and turn rate (rad/s) given to every robot",
     )
     s.add_argument("--robot", action="append", help="only drive this robot (repeatable)")
-    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--seed", type=int, default=0, help="seed of every random choice")
     s.add_argument("-o", "--output", help="also write a PNG of the final state")
-    s.add_argument("-q", "--quiet", action="store_true")
+    s.add_argument("-q", "--quiet", action="store_true", help="do not print warnings")
     s.set_defaults(func=cmd_sim)
 
-    v = sub.add_parser("serve", help="serve a world's devices over Zenoh")
-    v.add_argument("world")
+    v = command("serve", "serve a world's devices over Zenoh")
+    v.add_argument("world", help="a Stage world file")
     v.add_argument("--listen", default="tcp/127.0.0.1:7447", help="Zenoh endpoint to listen on")
-    v.add_argument("--name", help="key prefix (default: the world file's stem)")
+    v.add_argument("--name", help="key prefix (none given: the world file's stem)")
     mode = v.add_mutually_exclusive_group()
-    mode.add_argument("--sync", action="store_true", help="lockstep with the clients (default)")
+    mode.add_argument("--sync", action="store_true", help="lockstep with the clients (the default)")
     mode.add_argument(
         "--speedup", type=float, help="free-running at this multiple of real time (<= 0: max)"
     )
-    v.add_argument("--seed", type=int, default=0)
+    v.add_argument("--seed", type=int, default=0, help="seed of every random choice")
     v.add_argument("--zenoh-config", help="a Zenoh JSON5 config file (routers, TLS, ACL)")
     v.add_argument("--stay", action="store_true", help="keep serving after quit_time")
-    v.add_argument("--quit-time", type=float, help="episode limit in s (default: the world's)")
-    v.add_argument("-q", "--quiet", action="store_true")
+    v.add_argument("--quit-time", type=float, help="episode limit in s (none given: the world's)")
+    v.add_argument("-q", "--quiet", action="store_true", help="do not print warnings")
     v.set_defaults(func=cmd_serve)
 
-    u = sub.add_parser("run", help="run a controller file defining main(client, args)")
-    u.add_argument("controller", help="PATH.py, or stl for the paper's immune-network controller")
-    u.add_argument("--robot", help="robot name (default: the only robot)")
-    u.add_argument("--connect", help="server endpoint (default tcp/127.0.0.1:7447)")
+    u = command("run", "run a controller file defining main(client, args), or stl", add_help=False)
+    u.add_argument(
+        "controller",
+        nargs="?",
+        help="PATH.py, or stl for the paper's immune-network controller (zenstage run stl --help)",
+    )
+    u.add_argument(
+        "-h", "--help", action="store_true", dest="show_help", help="show this help and exit"
+    )
+    u.add_argument("--robot", help="robot name (none given: the only robot)")
+    u.add_argument("--connect", help="server endpoint (none given: tcp/127.0.0.1:7447)")
     u.add_argument("--name", help="server name (key prefix) if several share the endpoint")
     u.add_argument("--timeout", type=float, default=2.0, help="seconds to find the server")
     u.add_argument("--steps", type=int, default=0, help="stop after this many steps (0: episode)")
     u.add_argument("--seed", type=int, default=0, help="seed for the controller's own choices")
-    u.set_defaults(func=cmd_run)
+    u.set_defaults(func=cmd_run, parser=u)
 
-    d = sub.add_parser("demo", help="server + controller over Zenoh on a bundled world")
-    d.add_argument("--world", help="world file (default: worlds/s1.world)")
-    d.add_argument("--genome", help="genetic sequence file (default: genomes/epuck-evolved.txt)")
-    d.add_argument("--mode", default="idiotypic", help="idiotypic (default) or rl")
+    d = command("demo", "server + the STL Pioneer over Zenoh on a bundled world, with a picture")
+    d.add_argument("--world", help="world file (none given: worlds/s1.world)")
+    d.add_argument("--genome", help=GENOME_HELP)
+    d.add_argument("--mode", default="idiotypic", help="idiotypic or rl")
     d.add_argument("--steps", type=int, default=0, help="stop after this many cycles (0: episode)")
-    d.add_argument("--seed", type=int, default=1)
-    d.add_argument("-o", "--output", default="demo-trail.png")
+    d.add_argument("--seed", type=int, default=1, help="seed of the world and the controller")
+    d.add_argument("-o", "--output", default="demo-trail.png", help="the trail picture (PNG)")
     d.set_defaults(func=cmd_demo)
 
-    e = sub.add_parser("evolve", help="the LTL phase: evolve e-puck behaviour sets (a GA)")
+    e = command("evolve", "the LTL phase: evolve e-puck behaviour sets (a GA)")
     e.add_argument(
         "--world",
         nargs="+",
-        help="the training worlds; every robot runs in each (default: worlds/training.world "
+        help="the training worlds; every robot runs in each (none given: worlds/training.world "
         "worlds/training-mirror.world)",
     )
     e.add_argument("--populations", type=int, default=5, help="n, populations (one set each)")
@@ -278,35 +345,35 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run_options(e)
     e.set_defaults(func=cmd_evolve)
 
-    x = sub.add_parser("experiment", help="the transfer experiment: Table 2, trails, boxplots")
+    x = command("experiment", "the transfer experiment: Table 2, trails, box plots")
     x.add_argument("--worlds", nargs="+", default=["s1", "s2", "s3"], help="bundled names or files")
     x.add_argument("--runs", type=int, default=30, help="runs per world and mode")
-    x.add_argument("--genome", help="genetic sequence file (default: genomes/epuck-evolved.txt)")
+    x.add_argument("--genome", help=GENOME_HELP)
     x.add_argument("--out", default="results", help="directory for runs.jsonl and the report")
-    x.add_argument("--platform", choices=["pioneer", "epuck"], help="default: by the worlds")
+    x.add_argument(
+        "--platform", choices=["pioneer", "epuck"], help="robot (none given: by the worlds)"
+    )
     x.add_argument("--seed", type=int, default=0, help="seed of every pair seed")
-    x.add_argument("--limit", type=float, help="fail limit in s (default: the world's quit_time)")
+    x.add_argument("--limit", type=float, help="fail limit in s (none given: the world's)")
     _add_run_options(x)
     x.set_defaults(func=cmd_experiment)
 
-    a = sub.add_parser("analyze", help="diagnostics of an experiment's runs, per world and mode")
+    a = command("analyze", "diagnostics of an experiment's runs, per world and mode")
     a.add_argument("runs", help="a runs.jsonl (or the folder that holds it)")
     a.set_defaults(func=cmd_analyze)
 
-    c = sub.add_parser(
-        "calibrate", help="choose the Pioneer-side constants on the calibration worlds"
-    )
+    c = command("calibrate", "choose the Pioneer-side constants on the calibration worlds")
     c.add_argument("--runs", type=int, default=20, help="runs per world, mode and candidate")
-    c.add_argument("--genome", help="genetic sequence file (default: genomes/epuck-evolved.txt)")
+    c.add_argument("--genome", help=GENOME_HELP)
     c.add_argument("--out", default="results/calibration", help="directory for its records")
     c.add_argument("--seed", type=int, default=1000, help="seed of every pair seed")
     c.add_argument("--step", action="append", help="only this step (repeatable)")
-    c.add_argument("--limit", type=float, help="fail limit in s (default: the worlds' 900 s)")
+    c.add_argument("--limit", type=float, help="fail limit in s (none given: the worlds' 900 s)")
     c.add_argument("--make-worlds", action="store_true", help="rewrite the derived worlds, stop")
     _add_run_options(c)
     c.set_defaults(func=cmd_calibrate)
 
-    b = sub.add_parser("bench", help="benchmarks (print figures and ratios)")
+    b = command("bench", "benchmarks: figures and ratios against a baseline of the same run")
     b.add_argument(
         "what",
         choices=["step", "sensors", "loop", "stl", "evolve", "experiment"],
@@ -322,7 +389,11 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args, extra = parser.parse_known_args(argv)
     if extra and args.command != "run":
-        parser.error(f"unrecognized arguments: {' '.join(extra)}")
+        sub = f"zenstage {args.command}"
+        print(
+            f"{sub}: unrecognized arguments: {' '.join(extra)} (see {sub} --help)", file=sys.stderr
+        )
+        return EXIT_USER_ERROR
     args.extra = extra  # a controller's own arguments (zenstage run)
     try:
         return args.func(args)

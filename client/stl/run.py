@@ -43,12 +43,26 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="zenstage run stl", add_help=False)
-    p.add_argument("--genome", required=True, help="the genetic sequence file")
-    p.add_argument("--platform", required=True, choices=sorted(PLATFORMS))
-    p.add_argument("--mode", default=IDIOTYPIC, choices=MODES)
-    p.add_argument("--params", help="a TOML file overriding defaults.toml")
-    p.add_argument("--log", help="write per-cycle JSON lines here")
+    p = _Parser(
+        prog="zenstage run stl",
+        add_help=False,
+        description="the paper's STL controller: an idiotypic immune network choosing among "
+        "the behaviour sets of a genetic sequence file (the run options above apply too)",
+    )
+    p.add_argument("--genome", required=True, help="the genetic sequence file (required)")
+    p.add_argument(
+        "--platform", required=True, choices=sorted(PLATFORMS), help="the robot (required)"
+    )
+    p.add_argument(
+        "--mode",
+        default=IDIOTYPIC,
+        choices=MODES,
+        help=f"idiotypic network or reinforcement learning only (default: {IDIOTYPIC})",
+    )
+    p.add_argument(
+        "--params", help="a TOML file overriding client/stl/defaults.toml (none: the defaults)"
+    )
+    p.add_argument("--log", help="write one JSON line per control cycle to this file")
     return p
 
 
