@@ -10,12 +10,35 @@ written over it.
 from __future__ import annotations
 
 import json
+import re
 
 import zenoh
 
 
 class ConfigError(ValueError):
     """A configuration that cannot be built: one line naming the file or the endpoint."""
+
+
+#: Zenoh's locators with a port: ``proto/host:port`` (an IPv6 host in brackets).
+_LOCATOR = re.compile(r"(tcp|udp|tls|quic|ws)/(\[[^\]]+\]|[^/:\[\]]+):([0-9]+)(#.*)?")
+
+
+def check_endpoint(endpoint: str, what: str = "connect") -> None:
+    """A one-line error for an endpoint Zenoh would refuse with a page of Rust (or accept)."""
+    if endpoint.startswith("unixsock-stream/"):
+        return
+    m = _LOCATOR.fullmatch(endpoint)
+    if m is None:
+        raise ConfigError(
+            f"cannot {what} on {endpoint}: not a Zenoh endpoint "
+            "(expected PROTOCOL/HOST:PORT, e.g. tcp/127.0.0.1:7447)"
+        )
+    port = int(m.group(3))
+    lowest = 0 if what == "listen" else 1  # listening on port 0 takes any free port
+    if not lowest <= port <= 65535:
+        raise ConfigError(
+            f"cannot {what} on {endpoint}: port {port} is not a port ({lowest}-65535)"
+        )
 
 
 def config(
@@ -39,6 +62,8 @@ def config(
     for what, endpoints in (("listen", listen), ("connect", connect)):
         if not endpoints:
             continue
+        for ep in endpoints:
+            check_endpoint(ep, what)
         try:
             cfg.insert_json5(f"{what}/endpoints", json.dumps(endpoints))
         except Exception:
