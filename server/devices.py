@@ -160,6 +160,13 @@ class DeviceServer:
         msg = wire.unpack(payload, what)
         return wire.pack(INTERFACES[d.interface].request(self, d, k.req, msg, what))
 
+    def reset(self, seed: int) -> None:
+        """A fresh episode from ``seed``: the world, each robot's device state, a new tick."""
+        self.world.reset(seed)
+        for r in self.state:
+            self.state[r] = RobotState()
+        self.tick += 1
+
     def sim_request(self, req: str, payload: bytes | None) -> bytes:
         """Answer a simulation request (``<p>/sim/req/<req>``); raises WireError."""
         what = f"simulation request {req}"
@@ -203,10 +210,7 @@ class DeviceServer:
             seed = msg.get("seed", 0)
             if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
                 raise wire.WireError(f"{what}: 'seed' must be a non-negative integer")
-            w.reset(seed)
-            for r in self.state:
-                self.state[r] = RobotState()
-            self.tick += 1
+            self.reset(seed)
             return self.clock()
         if req == wire.SIM_EPISODE:
             return self.clock()

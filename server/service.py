@@ -60,7 +60,9 @@ class ServeOptions:
     sync: bool = True
     speedup: float = 1.0
     zenoh_config: str | None = None
-    stay: bool = False  # keep serving after quit_time (for tools that reset episodes)
+    #: free-running: keep serving after quit_time (Stage quits there). A lockstep server always
+    #: stays: the next lockstep client to arrive starts a fresh episode.
+    stay: bool = False
 
 
 def zenoh_config(
@@ -211,8 +213,22 @@ class Service:
                 self.sync_clients.discard(client)
                 self.lockstep.forget(client)
             else:
-                self.sync_clients.add(client)
+                self._join(client)
             self._step_if_ready()
+
+    def _join(self, client: str) -> None:
+        """A lockstep client arrives (lock held). The first one after a quiet spell gets a fresh
+        episode from the world's seed: a controller started on a served world begins at
+        step 0, not where the last one left it (or after its quit_time)."""
+        if client in self.sync_clients:
+            return
+        first = not self.sync_clients
+        self.sync_clients.add(client)
+        w = self.world
+        if first and self.opts.sync and (w.done or w.step_count > 0):
+            self.dev.reset(w.seed)
+            self._publish()
+            self.cond.notify_all()
 
     def _expire_joiners(self) -> bool:
         """Stop waiting for snapshot-registered clients that never showed a token (lock held)."""
@@ -249,14 +265,14 @@ class Service:
         def handle(key: str, payload: bytes | None) -> bytes:
             req = wire.parse_key(key).name
             if req == wire.SIM_SNAPSHOT:
-                out = self.dev.sim_request(req, payload)  # checks the request first
+                self.dev.sim_request(req, payload)  # checks the request first
                 msg = wire.unpack(payload, "snapshot")
                 client = msg.get("client")
                 fresh = isinstance(client, str) and client and client not in self.sync_clients
                 if msg.get("sync") is True and fresh:  # registered before it sees this step
                     self.joining[client] = time.monotonic() + JOIN_GRACE
-                    self.sync_clients.add(client)
-                return out
+                    self._join(client)
+                return self.dev.sim_request(req, payload)  # after any fresh episode
             if req == "stats":
                 return wire.pack(
                     {
@@ -328,9 +344,10 @@ class Service:
             while not self._stop.is_set():
                 with self.cond:
                     if w.done:
-                        if w.episode.status == "timeout" and not self.opts.stay:
+                        timeout = w.episode.status == "timeout"
+                        if timeout and not self.opts.stay and not self.opts.sync:
                             self.log(f"zenstage serve: quit_time {w.quit_time:g} s reached")
-                            break
+                            break  # Stage quits at quit_time; lockstep waits for the next client
                         self.cond.wait(WAIT_SLICE)  # until a reset starts a new episode
                         continue
                     if self.opts.sync:  # steps happen in _step_if_ready

@@ -299,7 +299,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     v.add_argument("--seed", type=int, default=0, help="seed of every random choice")
     v.add_argument("--zenoh-config", help="a Zenoh JSON5 config file (routers, TLS, ACL)")
-    v.add_argument("--stay", action="store_true", help="keep serving after quit_time")
+    v.add_argument("--stay", action="store_true", help="free-running: keep serving after quit_time")
     v.add_argument("--quit-time", type=float, help="episode limit in s (none given: the world's)")
     v.add_argument("-q", "--quiet", action="store_true", help="do not print warnings")
     v.set_defaults(func=cmd_serve)
