@@ -10,7 +10,7 @@ Keys (``<p>`` is the server's name, by default the world file's stem)::
     <p>/<robot>/<interface>/<index>/req/<r>  queryable: geometry, configuration, odometry...
     <p>/<robot>/bundle                       server -> clients: that robot's data + clock, per step
     <p>/sim/clock                            step, sim time, episode state
-    <p>/sim/ready                            lockstep: "done with step k" (+ that step's commands)
+    <p>/<robot>/ready                        lockstep: "done with step k" (+ its commands for it)
     <p>/sim/req/<r>                          simulation: devices, poses, reset(seed), episode
     <p>/alive/server                         liveliness token of the server
     <p>/alive/sync/<client>                  liveliness token of a lockstep client
@@ -26,7 +26,7 @@ from typing import Any
 import msgspec
 import numpy as np
 
-SCHEMA_VERSION = 2  # 2: a bundle's device entries are maps, not packed messages
+SCHEMA_VERSION = 2  # 2: bundle entries are maps, not packed messages; ready per robot
 #: Largest payload a server accepts (bytes). Chosen: a 640x480 RGB image is 0.9 MB.
 MAX_PAYLOAD = 4 * 1024 * 1024
 DEFAULT_PORT = 7447
@@ -81,8 +81,12 @@ def clock_key(prefix: str) -> str:
     return f"{prefix}/sim/clock"
 
 
-def ready_key(prefix: str) -> str:
-    return f"{prefix}/sim/ready"
+def ready_key(prefix: str, robot: str) -> str:
+    """A lockstep client's "done with step k" for its robot, with that step's commands.
+
+    Under the robot's own keys, so that an access-control rule on ``<p>/<robot>/**`` covers
+    everything a client may send for that robot."""
+    return f"{prefix}/{robot}/ready"
 
 
 def sim_request_key(prefix: str, req: str) -> str:
@@ -97,6 +101,8 @@ def client_token(prefix: str, client: str, sync: bool) -> str:
     return f"{prefix}/alive/{'sync' if sync else 'client'}/{client}"
 
 
+#: Key parts that are not robots: no robot may be called so.
+RESERVED = ("sim", "alive")
 #: What a key is (``Key.kind``).
 K_DEVICE, K_BUNDLE, K_CLOCK, K_READY, K_SIM_REQUEST, K_TOKEN, K_OTHER = (
     "device",
@@ -128,12 +134,12 @@ def parse_key(key: str) -> Key:
     p = parts[0]
     if n == 2 and parts[1] == "bundle":
         return Key(K_OTHER, p)
-    if n == 3 and parts[2] == "bundle":
+    if n == 3 and parts[2] == "bundle" and parts[1] not in RESERVED:
         return Key(K_BUNDLE, p, robot=parts[1])
     if n == 3 and parts[1] == "sim" and parts[2] == "clock":
         return Key(K_CLOCK, p)
-    if n == 3 and parts[1] == "sim" and parts[2] == "ready":
-        return Key(K_READY, p)
+    if n == 3 and parts[2] == "ready" and parts[1] not in RESERVED:
+        return Key(K_READY, p, robot=parts[1])
     if n == 4 and parts[1] == "sim" and parts[2] == "req":
         return Key(K_SIM_REQUEST, p, name=parts[3])
     if n == 3 and parts[1] == "alive" and parts[2] == "server":

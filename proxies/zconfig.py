@@ -1,26 +1,33 @@
 """The one builder of Zenoh configurations, for servers and clients alike.
 
-Without a file: loopback-only defaults, multicast scouting off (no UDP on 224.0.0.224 and no
-port on 0.0.0.0), gossip on for a router, the given mode and endpoints. With
-``--zenoh-config FILE`` (a full Zenoh JSON5 configuration: routers, TLS, authentication, access
-control) that file is the base; the mode and the endpoints given on the command line are
-written over it.
+zenstage's defaults are safe: loopback-only endpoints, multicast scouting off (no UDP on
+224.0.0.224 and no port on 0.0.0.0), gossip on for a router, nothing else. A
+``--zenoh-config FILE`` (Zenoh's JSON5: routers, TLS, authentication, access control) is
+merged *over* those defaults, key by key: what the file says wins, what it does not say keeps
+zenstage's value (so ``{}`` changes nothing, and a TLS file need not repeat the scouting
+settings). Endpoints given on the command line win over the file's; without them the file's,
+and without those the loopback default.
+
+Zenoh's own errors quote Rust source paths; every error here is one line naming the file or
+the endpoint (:class:`ConfigError`).
 """
 
 from __future__ import annotations
 
 import json
 import re
+from typing import Any
 
 import zenoh
+
+#: Zenoh's locators with a port: ``proto/host:port`` (an IPv6 host in brackets).
+_LOCATOR = re.compile(r"(tcp|udp|tls|quic|ws)/(\[[^\]]+\]|[^/:\[\]]+):([0-9]+)(#.*)?")
+#: Addresses that only this machine can reach.
+LOOPBACK = ("127.0.0.1", "localhost", "[::1]")
 
 
 class ConfigError(ValueError):
     """A configuration that cannot be built: one line naming the file or the endpoint."""
-
-
-#: Zenoh's locators with a port: ``proto/host:port`` (an IPv6 host in brackets).
-_LOCATOR = re.compile(r"(tcp|udp|tls|quic|ws)/(\[[^\]]+\]|[^/:\[\]]+):([0-9]+)(#.*)?")
 
 
 def check_endpoint(endpoint: str, what: str = "connect") -> None:
@@ -41,34 +48,104 @@ def check_endpoint(endpoint: str, what: str = "connect") -> None:
         )
 
 
+def is_loopback(endpoint: str) -> bool:
+    m = _LOCATOR.fullmatch(endpoint)
+    return endpoint.startswith("unixsock-stream/") or (m is not None and m.group(2) in LOOPBACK)
+
+
+def defaults(mode: str) -> dict[str, Any]:
+    """zenstage's safe defaults for a ``mode`` session (before any file)."""
+    d: dict[str, Any] = {"mode": mode, "scouting": {"multicast": {"enabled": False}}}
+    if mode == "router":  # routers tell each other about peers; a client needs none
+        d["scouting"]["gossip"] = {"enabled": True}
+    return d
+
+
+def merge(base: dict, over: dict) -> dict:
+    """``over`` written into ``base`` key by key (maps merged, anything else replaced)."""
+    out = dict(base)
+    for k, v in over.items():
+        out[k] = merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
+def read_file(file: str) -> dict[str, Any]:
+    """A Zenoh JSON5 configuration file as a dict (one line naming the file if it is not)."""
+    import json5
+
+    try:
+        with open(file, encoding="utf-8") as f:
+            data = json5.load(f)
+    except FileNotFoundError:
+        raise ConfigError(f"{file}: no such Zenoh config file") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise ConfigError(f"{file}: cannot read ({getattr(e, 'strerror', None) or e})") from None
+    except ValueError as e:
+        raise ConfigError(f"{file}: not JSON5 ({str(e).splitlines()[0]})") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"{file}: a Zenoh config is a JSON5 object, got {type(data).__name__}")
+    return data
+
+
+def settings(
+    mode: str,
+    listen: list[str] | None = None,
+    connect: list[str] | None = None,
+    file: str | None = None,
+    default_listen: list[str] | None = None,
+) -> dict[str, Any]:
+    """The merged settings (a dict) a session gets; :func:`config` builds them."""
+    d = defaults(mode)
+    if file:
+        d = merge(d, read_file(file))
+    d["mode"] = mode
+    for what, endpoints in (("listen", listen), ("connect", connect)):
+        if endpoints:
+            d = merge(d, {what: {"endpoints": list(endpoints)}})
+    if default_listen and not d.get("listen", {}).get("endpoints"):
+        d = merge(d, {"listen": {"endpoints": list(default_listen)}})
+    for what in ("listen", "connect"):
+        eps = d.get(what, {}).get("endpoints") or []
+        if isinstance(eps, dict):  # Zenoh allows endpoints per mode
+            eps = [e for v in eps.values() for e in (v or [])]
+        for ep in eps:
+            if not isinstance(ep, str):
+                raise ConfigError(f"{file}: {what}/endpoints must be strings, got {ep!r}")
+            check_endpoint(ep, what)
+    return d
+
+
+def build(d: dict[str, Any], file: str | None = None) -> zenoh.Config:
+    """Merged settings -> a zenoh.Config (``file`` names them in an error)."""
+    try:
+        return zenoh.Config.from_json5(json.dumps(d))
+    except Exception as e:
+        first = str(e).split(" at /")[0].splitlines()[0] if str(e) else type(e).__name__
+        raise ConfigError(f"{file or 'zenstage'}: Zenoh refuses this config ({first})") from None
+
+
 def config(
     mode: str,
     listen: list[str] | None = None,
     connect: list[str] | None = None,
     file: str | None = None,
+    default_listen: list[str] | None = None,
 ) -> zenoh.Config:
-    """A Zenoh config for a ``mode`` ("router" or "client") session."""
-    if file:
-        try:
-            cfg = zenoh.Config.from_file(file)
-        except Exception as e:
-            raise ConfigError(f"{file}: not a usable Zenoh config ({e})") from None
-    else:
-        cfg = zenoh.Config()
-        cfg.insert_json5("scouting/multicast/enabled", "false")
-        if mode == "router":  # routers tell each other about peers; a client needs none
-            cfg.insert_json5("scouting/gossip/enabled", "true")
-    cfg.insert_json5("mode", json.dumps(mode))
-    for what, endpoints in (("listen", listen), ("connect", connect)):
-        if not endpoints:
-            continue
-        for ep in endpoints:
-            check_endpoint(ep, what)
-        try:
-            cfg.insert_json5(f"{what}/endpoints", json.dumps(endpoints))
-        except Exception:
-            raise ConfigError(
-                f"cannot {what} on {', '.join(endpoints)}: not a Zenoh endpoint "
-                "(expected e.g. tcp/127.0.0.1:7447)"
-            ) from None
-    return cfg
+    """A Zenoh config for a ``mode`` ("router" or "client") session (see the module text)."""
+    return build(settings(mode, listen, connect, file, default_listen), file)
+
+
+def listens_openly(d: dict[str, Any]) -> list[str]:
+    """The listen endpoints of merged settings that other hosts could reach."""
+    eps = d.get("listen", {}).get("endpoints") or []
+    if isinstance(eps, dict):
+        eps = [e for v in eps.values() for e in (v or [])]
+    return [e for e in eps if isinstance(e, str) and not is_loopback(e)]
+
+
+def authenticates(d: dict[str, Any]) -> bool:
+    """Whether merged settings make peers prove who they are (user/password, or mutual TLS)."""
+    auth = d.get("transport", {}).get("auth", {})
+    usrpwd = auth.get("usrpwd", {}) or {}
+    tls = d.get("transport", {}).get("link", {}).get("tls", {}) or {}
+    return bool(usrpwd.get("dictionary_file") or usrpwd.get("user")) or bool(tls.get("enable_mtls"))

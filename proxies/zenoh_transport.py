@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import atexit
 import contextlib
+import re
+import socket
 import threading
 import time
 import weakref
@@ -14,11 +16,23 @@ from . import wire, zconfig
 from .transport import PlayerError
 
 
-def _config(endpoint: str, file: str | None) -> zenoh.Config:
+def _settings(endpoint: str, file: str | None) -> dict:
     try:
-        return zconfig.config("client", connect=[endpoint], file=file)
+        return zconfig.settings("client", connect=[endpoint], file=file)
     except zconfig.ConfigError as e:
         raise PlayerError("PlayerClient", str(e)) from None
+
+
+def _listening(endpoint: str) -> bool:
+    """Whether something accepts TCP connections at the endpoint's host and port."""
+    m = re.fullmatch(r"(?:tcp|tls|ws)/\[?([^\]]+?)\]?:([0-9]+)(?:#.*)?", endpoint)
+    if m is None:
+        return False
+    try:
+        with socket.create_connection((m.group(1), int(m.group(2))), timeout=0.5):
+            return True
+    except OSError:
+        return False
 
 
 #: The error reply Zenoh itself gives a query nobody answered in time.
@@ -56,17 +70,38 @@ class ZenohTransport:
         self._token = None
 
     def _fail(self) -> PlayerError:
-        return PlayerError(
-            "PlayerClient",
-            f"no zenstage server at {self.endpoint} after {self.timeout:.1f} s "
-            "(start one with: zenstage serve WORLD)",
-        )
+        """Why no server answered: nothing listens there, or something refused us."""
+        where = f"{self.endpoint} after {self.timeout:.1f} s"
+        if not _listening(self.endpoint):
+            msg = f"no zenstage server at {where} (start one with: zenstage serve WORLD)"
+            return PlayerError("PlayerClient", msg)
+        d = self.settings
+        user = (d.get("transport", {}).get("auth", {}).get("usrpwd") or {}).get("user")
+        tls = d.get("transport", {}).get("link", {}).get("tls") or {}
+        if user:
+            why = f"the server refused the credentials of user {user!r} (wrong user or password?)"
+        elif self.endpoint.startswith("tls/"):
+            why = (
+                "the TLS handshake failed: the server's certificate is not signed by our "
+                "root_ca_certificate, or it refused ours"
+                + ("" if tls.get("connect_certificate") else " (we offer none: mutual TLS?)")
+            )
+        else:
+            why = (
+                "the server there refused the session: it may want credentials "
+                "(transport/auth/usrpwd), or TLS (connect with tls/HOST:PORT and its CA)"
+            )
+        return PlayerError("PlayerClient", f"cannot open a session at {where}: {why}")
 
     def open(self, client_id: str, deliver) -> None:
         self.client_id = client_id
         self.deliver = deliver
         deadline = time.monotonic() + self.timeout
-        cfg = _config(self.endpoint, self.config_file)
+        self.settings = _settings(self.endpoint, self.config_file)
+        try:
+            cfg = zconfig.build(self.settings, self.config_file)
+        except zconfig.ConfigError as e:
+            raise PlayerError("PlayerClient", str(e)) from None
         while True:
             try:
                 self.session = zenoh.open(cfg)
@@ -121,7 +156,7 @@ class ZenohTransport:
 
         self._entities.append(s.declare_subscriber(wire.bundle_key(p, robot), on_sample))
         self._ready_pub = s.declare_publisher(
-            wire.ready_key(p), congestion_control=zenoh.CongestionControl.BLOCK
+            wire.ready_key(p, robot), congestion_control=zenoh.CongestionControl.BLOCK
         )
         self._token = s.liveliness().declare_token(wire.client_token(p, self.client_id, sync))
 

@@ -65,6 +65,9 @@ class DeviceServer:
         for name in [self.prefix, *self.world.robots]:
             if not name or set(name) & _KEY_FORBIDDEN:
                 raise ValueError(f'name "{name}" cannot be used in a Zenoh key (no / * $ # ?)')
+        for name in self.world.robots:
+            if name in wire.RESERVED:
+                raise ValueError(f'no robot may be called "{name}" (a word of zenstage\'s keys)')
         for name, robot in self.world.robots.items():
             counts: dict[str, int] = {}
             devs = []

@@ -34,13 +34,22 @@ class Lockstep:
         self,
         cmds: Iterable,
         drop: Callable[[str, str], None] | None = None,
+        robot: str | None = None,
     ) -> None:
         """Apply a ready mark's commands ([key, payload] each); a bad one is dropped (``drop``
-        gets its key and why) or, without ``drop``, raises WireError. The others still apply."""
+        gets its key and why) or, without ``drop``, raises WireError. The others still apply.
+        With ``robot`` (the robot whose ready key it came on) a command for another robot is
+        refused: access control on a robot's keys then covers its commands too."""
         for item in cmds:
             try:
                 if not (isinstance(item, (list, tuple)) and len(item) == 2):
                     raise wire.WireError("ready: each command must be [key, payload]")
+                if robot is not None:
+                    k = wire.parse_key(item[0]) if isinstance(item[0], str) else None
+                    if k is None or k.robot != robot:
+                        raise wire.WireError(
+                            f"ready for {robot}: a command for {item[0]!r} is not its robot's"
+                        )
                 self.dev.command(item[0], item[1])
             except Exception as e:
                 if drop is None:

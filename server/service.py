@@ -55,7 +55,7 @@ class ServiceError(Exception):
 
 @dataclass
 class ServeOptions:
-    listen: str = wire.endpoint()
+    listen: str | None = None  # None: the config file's, else tcp/127.0.0.1:7447
     name: str | None = None
     sync: bool = True
     speedup: float = 1.0
@@ -65,15 +65,15 @@ class ServeOptions:
     stay: bool = False
 
 
-def zenoh_config(
-    mode: str,
-    listen: list[str] | None = None,
-    connect: list[str] | None = None,
-    file: str | None = None,
-) -> zenoh.Config:
-    """A Zenoh config (``proxies/zconfig.py``); a bad one is a ServiceError."""
+def server_settings(opts: ServeOptions) -> dict:
+    """The server's merged Zenoh settings (``proxies/zconfig.py``); a bad one: ServiceError."""
     try:
-        return zconfig.config(mode, listen, connect, file)
+        return zconfig.settings(
+            "router",
+            listen=[opts.listen] if opts.listen else None,
+            file=opts.zenoh_config,
+            default_listen=[wire.endpoint()],
+        )
     except zconfig.ConfigError as e:
         raise ServiceError(str(e)) from None
 
@@ -100,14 +100,19 @@ class Service:
         self.dropped: Counter[str] = Counter()
         self._logged: set[str] = set()
         self._stop = threading.Event()
-        cfg = zenoh_config("router", listen=[opts.listen], file=opts.zenoh_config)
+        self.settings = server_settings(opts)
+        self.endpoints = ", ".join(self.settings["listen"]["endpoints"])
+        try:
+            cfg = zconfig.build(self.settings, opts.zenoh_config)
+        except zconfig.ConfigError as e:
+            raise ServiceError(str(e)) from None
         try:
             self.session = zenoh.open(cfg)
         except Exception as e:
             msg = str(e).split(" at /")[0]
             if "Address already in use" in msg:
-                msg = f"{opts.listen} is already in use (another zenstage serve?)"
-            raise ServiceError(f"cannot listen on {opts.listen}: {msg}") from None
+                msg = f"{self.endpoints} is already in use (another zenstage serve?)"
+            raise ServiceError(f"cannot listen on {self.endpoints}: {msg}") from None
         s = self.session
         self.publishers = {}
         #: key -> is anyone subscribed? Kept by Zenoh matching listeners, so that a step costs
@@ -124,7 +129,6 @@ class Service:
             self._listeners.append(pub.declare_matching_listener(self._matcher(k)))
         self.clock_pub = self.publishers[wire.clock_key(self.prefix)]
         p = self.prefix
-        self._ready_key = wire.ready_key(p)
         self._subs = [
             # one subscriber for everything clients put: one Python callback per message
             s.declare_subscriber(f"{p}/**", self._on_put, allowed_origin=zenoh.Locality.REMOTE),
@@ -166,7 +170,7 @@ class Service:
         except Exception as e:  # never die of input
             self._drop(key, f"{type(e).__name__}: {e}")
 
-    def _on_ready(self, sample: zenoh.Sample) -> None:
+    def _on_ready(self, sample: zenoh.Sample, robot: str) -> None:
         source = str(sample.key_expr)
         try:
             msg = wire.unpack(sample.payload.to_bytes(), "ready")
@@ -183,8 +187,10 @@ class Service:
             with self.cond:
                 if client not in self.sync_clients:  # not an impostor's clock, nor its commands
                     raise wire.WireError(f"ready: {client!r} is not a lockstep client")
-                # a bad command is dropped, the others still apply
-                self.lockstep.apply(cmds, lambda key, why: self._drop(f"{key} ({client})", why))
+                # a bad command, or one for another robot, is dropped; the others still apply
+                self.lockstep.apply(
+                    cmds, lambda key, why: self._drop(f"{key} ({client})", why), robot=robot
+                )
                 self.lockstep.mark(client, tick)
                 self._step_if_ready()
         except wire.WireError as e:
@@ -195,10 +201,10 @@ class Service:
     def _on_put(self, sample: zenoh.Sample) -> None:
         """Dispatch what a client put: a ready mark, a command, or an unknown key (dropped)."""
         key = str(sample.key_expr)
-        if key == self._ready_key:
-            self._on_ready(sample)
-            return
         k = wire.parse_key(key)
+        if k.kind == wire.K_READY:
+            self._on_ready(sample, k.robot)
+            return
         if k.kind == wire.K_DEVICE and k.leaf == "cmd":
             self._on_command(sample)
             return

@@ -128,10 +128,12 @@ class Served:
 
 
 @contextlib.contextmanager
-def serve(world: str | Path, *args: str, timeout: float = READY_TIMEOUT) -> Iterator[Served]:
+def serve(
+    world: str | Path, *args: str, timeout: float = READY_TIMEOUT, protocol: str = "tcp"
+) -> Iterator[Served]:
     """Start ``zenstage serve WORLD`` on a free loopback port; stopped on leaving."""
     port = free_port()
-    endpoint = f"tcp/127.0.0.1:{port}"
+    endpoint = f"{protocol}/127.0.0.1:{port}"
     proc = Proc([*ZENSTAGE, "serve", str(world), "--listen", endpoint, "-q", *args])
     try:
         if not proc.wait_line(READY_LINE, timeout):

@@ -429,7 +429,7 @@ def test_fuzz_while_driving(server):
                 break
             r = rng.random()
             if i < OVERSIZED:
-                key = rng.choice(["s1/r0/position2d/0/cmd", wire.ready_key("s1"), "s1/foo"])
+                key = rng.choice(["s1/r0/position2d/0/cmd", wire.ready_key("s1", "r0"), "s1/foo"])
                 session.put(key, b"\x81" + b"\x00" * (wire.MAX_PAYLOAD + 16))
                 sent["oversized"] += 1
             elif r < 0.55:
@@ -437,7 +437,7 @@ def test_fuzz_while_driving(server):
                 session.put(key, fuzz_payload(rng, key))
                 sent["put"] += 1
             elif r < 0.8:
-                session.put(wire.ready_key("s1"), ready_payload(rng))
+                session.put(wire.ready_key("s1", "r0"), ready_payload(rng))
                 sent["ready"] += 1
             else:
                 key = rng.choice(GET_KEYS)
@@ -464,7 +464,7 @@ def test_fuzz_while_driving(server):
         assert sum(dropped.values()) > 0
         groups = {
             "commands": [k for k in dropped if "/cmd" in k],
-            "ready": [k for k in dropped if k.startswith(wire.ready_key("s1"))],
+            "ready": [k for k in dropped if k.startswith(wire.ready_key("s1", "r0"))],
             "requests": [k for k in dropped if "/req/" in k],
             "unknown keys": [k for k in dropped if k in ("s1/foo", "s1/r0", "s1/sim/cmd")],
         }

@@ -138,8 +138,19 @@ def cmd_serve(args: argparse.Namespace) -> int:
         )
     )
     print(
-        f'zenstage serve: world {w.path} as "{svc.prefix}" on {opts.listen} ({mode}, seed {w.seed})'
+        f'zenstage serve: world {w.path} as "{svc.prefix}" on {svc.endpoints} ({mode}, '
+        f"seed {w.seed})"
     )
+    from ..proxies import zconfig
+
+    open_eps = zconfig.listens_openly(svc.settings)
+    if open_eps and not zconfig.authenticates(svc.settings):
+        print(
+            f"zenstage serve: warning: listening on {', '.join(open_eps)}, which other hosts "
+            "can reach, with no authentication: anyone there can drive the robots (give a "
+            "--zenoh-config with user/password or mutual TLS; README: Running on a network)",
+            file=sys.stderr,
+        )
     for name, devs in svc.dev.by_robot.items():
         print(f"  robot {name}: " + ", ".join(f"{d.address} ({d.model.name})" for d in devs))
     print("zenstage serve: ready", flush=True)
@@ -193,7 +204,11 @@ def cmd_run(args: argparse.Namespace) -> int:
         return EXIT_USER_ERROR
     try:
         client = PlayerClient(
-            robot=args.robot, connect=args.connect, name=args.name, timeout=args.timeout
+            robot=args.robot,
+            connect=args.connect,
+            name=args.name,
+            timeout=args.timeout,
+            zenoh_config=args.zenoh_config,
         )
     except PlayerError as e:
         print(f"zenstage: {e.GetErrorStr()}", file=sys.stderr)
@@ -290,7 +305,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     v = command("serve", "serve a world's devices over Zenoh")
     v.add_argument("world", help="a Stage world file")
-    v.add_argument("--listen", default="tcp/127.0.0.1:7447", help="Zenoh endpoint to listen on")
+    v.add_argument(
+        "--listen",
+        help="Zenoh endpoint to listen on (none given: the --zenoh-config file's, else "
+        "tcp/127.0.0.1:7447)",
+    )
     v.add_argument("--name", help="key prefix (none given: the world file's stem)")
     mode = v.add_mutually_exclusive_group()
     mode.add_argument("--sync", action="store_true", help="lockstep with the clients (the default)")
@@ -317,6 +336,7 @@ def build_parser() -> argparse.ArgumentParser:
     u.add_argument("--connect", help="server endpoint (none given: tcp/127.0.0.1:7447)")
     u.add_argument("--name", help="server name (key prefix) if several share the endpoint")
     u.add_argument("--timeout", type=float, default=2.0, help="seconds to find the server")
+    u.add_argument("--zenoh-config", help="a Zenoh JSON5 config file (credentials, TLS)")
     u.add_argument("--steps", type=int, default=0, help="stop after this many steps (0: episode)")
     u.add_argument("--seed", type=int, default=0, help="seed for the controller's own choices")
     u.set_defaults(func=cmd_run, parser=u)

@@ -138,6 +138,7 @@ def main(args: argparse.Namespace) -> int:
                 connect=getattr(args, "connect", None),
                 name=getattr(args, "name", None),
                 timeout=getattr(args, "timeout", 2.0),
+                zenoh_config=getattr(args, "zenoh_config", None),
             )
         except PlayerError as e:
             print(f"zenstage run stl: {e.GetErrorStr()}", file=sys.stderr)
