@@ -9,17 +9,20 @@ prints the outcome, task time and collisions, writes the robot's trail over the 
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
+from ..client.platforms.base import PlatformError
 from ..client.stl import genome as genome_mod
 from ..client.stl import run as stl_run
 from ..client.stl.loop import PoseTrail
 from ..client.stl.network import MODES
 from ..proxies import PlayerClient, PlayerError
 from ..server import world as world_mod
+from ..server.worldfile import WorldFileError
 from . import procs, render
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -68,20 +71,34 @@ def picture(w: world_mod.World, trail: np.ndarray, out: str, title: str) -> None
     plt.close(fig)
 
 
+def _fail(msg: str, code: int = 2) -> int:
+    print(f"zenstage demo: {msg}", file=sys.stderr, flush=True)
+    return code
+
+
 def main(args: argparse.Namespace) -> int:
     world = args.world or str(WORLDS / "s1.world")
     genome = args.genome or str(GENOME)
     if args.mode not in MODES:
-        print(f"zenstage demo: --mode must be one of {', '.join(MODES)}", flush=True)
-        return 2
+        return _fail(f"--mode must be one of {', '.join(MODES)}, got {args.mode!r}")
+    if not Path(world).is_file():
+        return _fail(f"--world {world}: no such world file")
+    try:
+        genome_mod.read(genome)
+        w = world_mod.load(world, args.seed)
+    except (genome_mod.GenomeError, WorldFileError) as e:
+        return _fail(str(e))
+    if len(w.robots) != 1 or not w.blobfinders:
+        return _fail(
+            f"--world {world}: the demo drives one Pioneer with a blobfinder "
+            f"(this world has {len(w.robots)} robots, {len(w.blobfinders)} blobfinders)"
+        )
     try:
         res = run(world, genome, args.mode, args.steps, args.seed, args.output)
-    except (genome_mod.GenomeError, procs.ServerStartError) as e:
-        print(f"zenstage demo: {e}")
-        return 2
+    except (genome_mod.GenomeError, procs.ServerStartError, PlatformError) as e:
+        return _fail(str(e))
     except PlayerError as e:
-        print(f"zenstage demo: {e}")
-        return 1
+        return _fail(str(e), 1)
     o = res["outcome"]
     print(
         f"demo: {Path(world).name}: {o.status} at {o.task_time:.1f} s sim time, "

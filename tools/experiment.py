@@ -36,7 +36,7 @@ from ..client.stl import params as params_mod
 from ..client.stl.loop import PoseTrail
 from ..client.stl.network import IDIOTYPIC, RL
 from . import analyze, report, stats
-from .evolve import Executor, make_executor
+from .evolve import EvolveError, Executor, make_executor
 
 ROOT = Path(__file__).resolve().parents[1]
 WORLDS = ROOT / "worlds"
@@ -371,7 +371,7 @@ def main(args: argparse.Namespace) -> int:
         done = read_done(runs_path)
         todo = missing(jobs, done, runs_path)
         executor = make_executor(args.workers, args.scheduler) if todo else Executor()
-    except (ExperimentError, genome_mod.GenomeError, params_mod.ParamsError) as e:
+    except (ExperimentError, EvolveError, genome_mod.GenomeError, params_mod.ParamsError) as e:
         print(f"zenstage experiment: {e}", file=sys.stderr)
         return EXIT_USER_ERROR
     except OSError as e:

@@ -9,7 +9,13 @@ from __future__ import annotations
 
 import math
 
-from zenstage.proxies import PlayerClient, Position2dProxy, RangerProxy
+from zenstage.proxies import (
+    PLAYER_DATAMODE_PULL,
+    PLAYER_MSGTYPE_DATA,
+    PlayerClient,
+    Position2dProxy,
+    RangerProxy,
+)
 
 #: Player's example values.
 TURN_RATE = math.radians(20)  # rad/s
@@ -18,6 +24,9 @@ MIN_FRONT = 0.500  # m
 
 
 def main(client: PlayerClient, args) -> int:
+    # what nearly every Player controller does first: pull data, keep only the newest
+    client.SetDataMode(PLAYER_DATAMODE_PULL)
+    client.SetReplaceRule(True, PLAYER_MSGTYPE_DATA)
     pp = Position2dProxy(client, 0)
     sp = RangerProxy(client, 0)
     pp.SetMotorEnable(True)
