@@ -15,9 +15,11 @@ import threading
 import time
 import uuid
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any
 
 from . import wire
+from .constants import PLAYER_DATAMODE_PULL, PLAYER_DATAMODE_PUSH
+from .transport import PlayerError, Transport
 
 #: Chosen defaults (seconds): how long to look for a server, a request's answer, a step's data.
 CONNECT_TIMEOUT = 2.0
@@ -27,23 +29,6 @@ READ_TIMEOUT = 30.0
 RESYNC_AFTER = 1.0
 #: Chosen: how often (s) a waiting Read checks that the server is still there.
 ALIVE_CHECK_S = 0.1
-
-
-class PlayerError(Exception):
-    """libplayerc++'s PlayerError: the function that failed and why."""
-
-    def __init__(self, fun: str = "", msg: str = "", code: int = -1) -> None:
-        self.fun, self.msg, self.code = fun, msg, code
-        super().__init__(f"{fun}: {msg}" if fun else msg)
-
-    def GetErrorStr(self) -> str:
-        return self.msg
-
-    def GetErrorFun(self) -> str:
-        return self.fun
-
-    def GetErrorCode(self) -> int:
-        return self.code
 
 
 @dataclass(frozen=True)
@@ -59,21 +44,6 @@ class DeviceInfo:
     @property
     def addr(self) -> str:
         return f"{self.interface}:{self.index}"
-
-
-class Transport(Protocol):
-    """What a PlayerClient needs from the wire; see ZenohTransport and InProcessTransport."""
-
-    prefix: str
-    endpoint: str
-
-    def open(self, client_id: str, deliver) -> None: ...
-    def subscribe(self, robot: str, sync: bool) -> None: ...
-    def request(self, key: str, payload: bytes, timeout: float) -> bytes: ...
-    def command(self, key: str, payload: bytes) -> None: ...
-    def ready(self, tick: int, cmds: list[tuple[str, bytes]]) -> None: ...
-    def server_alive(self) -> bool: ...
-    def close(self) -> None: ...
 
 
 class PlayerClient:
@@ -165,16 +135,24 @@ class PlayerClient:
             with self._cond:  # e.g. the transport waking a Read whose server went away
                 self._cond.notify_all()
             return
-        parts = key.split("/")
-        if key.endswith("/bundle"):
+        k = wire.parse_key(key)
+        if k.kind == wire.K_BUNDLE:
             self._deliver_bundle(msg)
             return
         with self._cond:
-            if key.endswith("/sim/clock"):
+            if k.kind == wire.K_CLOCK:
                 if self._clock_in is None or msg.get("tick", -1) >= self._clock_in.get("tick", -1):
                     self._clock_in = msg
-            elif len(parts) == 5 and parts[1] == getattr(self, "robot", None):
-                self._store((parts[2], int(parts[3])), msg)
+            elif (
+                k.kind == wire.K_DEVICE
+                and k.leaf == "data"
+                and k.robot == getattr(self, "robot", None)
+            ):
+                try:
+                    d = wire.parse_device_key(key)
+                except wire.WireError:
+                    return
+                self._store((d.interface, d.index), msg)
             else:
                 return
             self._cond.notify_all()
@@ -182,12 +160,11 @@ class PlayerClient:
     def _deliver_bundle(self, msg: dict) -> None:
         """A robot's whole step in one message: every device's data and the clock."""
         try:
-            decoded = [
-                ((str(i), int(n)), wire.unpack(p, "bundle entry"))
-                for i, n, p in msg.get("devices", [])
-            ]
+            decoded = [((str(i), int(n)), m) for i, n, m in msg.get("devices", [])]
+            if not all(isinstance(m, dict) for _, m in decoded):
+                return
             clock = dict(msg["clock"], v=wire.SCHEMA_VERSION)
-        except (wire.WireError, KeyError, TypeError, ValueError):
+        except (KeyError, TypeError, ValueError):
             return
         with self._cond:
             for dev, m in decoded:
@@ -341,6 +318,49 @@ class PlayerClient:
     def ReadIfWaiting(self) -> None:
         if self.Peek():
             self.Read()
+
+    def SetDataMode(self, mode: int) -> None:
+        """Player's data modes: PULL (``PLAYER_DATAMODE_PULL``, the default, as libplayerc++
+        sets it on connecting) is lockstep here, Read waits for the next step and holds the
+        clock until then; PUSH is a passive client that reads whatever step is newest and
+        never holds the clock."""
+        if mode not in (PLAYER_DATAMODE_PULL, PLAYER_DATAMODE_PUSH):
+            raise PlayerError(
+                "PlayerClient::SetDataMode",
+                f"mode must be PLAYER_DATAMODE_PULL ({PLAYER_DATAMODE_PULL}) or "
+                f"PLAYER_DATAMODE_PUSH ({PLAYER_DATAMODE_PUSH}), got {mode!r}",
+            )
+        sync = mode == PLAYER_DATAMODE_PULL
+        if sync == self.sync:
+            return
+        set_sync = getattr(self.transport, "set_sync", None)
+        if set_sync is None:
+            raise PlayerError(
+                "PlayerClient::SetDataMode", f"{self.transport.endpoint} is lockstep only"
+            )
+        if not sync:
+            for key, payload in self._pending.items():  # a passive client's commands go now
+                self.transport.command(key, payload)
+            self._pending.clear()
+        set_sync(self.robot, sync)
+        self.sync = sync
+
+    def GetDataMode(self) -> int:
+        return PLAYER_DATAMODE_PULL if self.sync else PLAYER_DATAMODE_PUSH
+
+    def SetReplaceRule(
+        self, replace: bool, type: int = -1, subtype: int = -1, interf: int = -1
+    ) -> None:
+        """Player's replace rule. zenstage keeps only the newest data of every device, which
+        is what ``SetReplaceRule(True, PLAYER_MSGTYPE_DATA)`` asks for; the rule is accepted
+        for any message type and kept (``GetReplaceRule``), and a request not to replace is
+        refused, since nothing queues old data here."""
+        if not replace:
+            raise PlayerError(
+                "PlayerClient::SetReplaceRule",
+                "zenstage always keeps only the newest data of each device (replace is true)",
+            )
+        self._replace_rule = (bool(replace), int(type), int(subtype), int(interf))
 
     def SetRequestTimeout(self, seconds: float) -> None:
         self._request_timeout = float(seconds)

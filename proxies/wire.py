@@ -10,7 +10,7 @@ Keys (``<p>`` is the server's name, by default the world file's stem)::
     <p>/<robot>/<interface>/<index>/req/<r>  queryable: geometry, configuration, odometry...
     <p>/<robot>/bundle                       server -> clients: that robot's data + clock, per step
     <p>/sim/clock                            step, sim time, episode state
-    <p>/sim/ready                            lockstep: "done with step k" (+ that step's commands)
+    <p>/<robot>/ready                        lockstep: "done with step k" (+ its commands for it)
     <p>/sim/req/<r>                          simulation: devices, poses, reset(seed), episode
     <p>/alive/server                         liveliness token of the server
     <p>/alive/sync/<client>                  liveliness token of a lockstep client
@@ -19,19 +19,22 @@ Keys (``<p>`` is the server's name, by default the world file's stem)::
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from typing import Any
 
-import msgpack
+import msgspec
 import numpy as np
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2  # 2: bundle entries are maps, not packed messages; ready per robot
 #: Largest payload a server accepts (bytes). Chosen: a 640x480 RGB image is 0.9 MB.
 MAX_PAYLOAD = 4 * 1024 * 1024
 DEFAULT_PORT = 7447
 DEFAULT_HOST = "127.0.0.1"
 
-INTERFACES = ("position2d", "ranger", "blobfinder", "camera", "diffwheels", "simulation")
+#: An interface name in a key: a lowercase word (which interfaces a server serves is its
+#: registry's business, ``server/interfaces``; a key for one it lacks is "no such device").
+INTERFACE_NAME = re.compile(r"[a-z][a-z0-9_]*\Z")
 
 # request names
 REQ_GEOM = "geom"
@@ -78,8 +81,12 @@ def clock_key(prefix: str) -> str:
     return f"{prefix}/sim/clock"
 
 
-def ready_key(prefix: str) -> str:
-    return f"{prefix}/sim/ready"
+def ready_key(prefix: str, robot: str) -> str:
+    """A lockstep client's "done with step k" for its robot, with that step's commands.
+
+    Under the robot's own keys, so that an access-control rule on ``<p>/<robot>/**`` covers
+    everything a client may send for that robot."""
+    return f"{prefix}/{robot}/ready"
 
 
 def sim_request_key(prefix: str, req: str) -> str:
@@ -92,6 +99,58 @@ def server_token(prefix: str) -> str:
 
 def client_token(prefix: str, client: str, sync: bool) -> str:
     return f"{prefix}/alive/{'sync' if sync else 'client'}/{client}"
+
+
+#: Key parts that are not robots: no robot may be called so.
+RESERVED = ("sim", "alive")
+#: What a key is (``Key.kind``).
+K_DEVICE, K_BUNDLE, K_CLOCK, K_READY, K_SIM_REQUEST, K_TOKEN, K_OTHER = (
+    "device",
+    "bundle",
+    "clock",
+    "ready",
+    "sim_request",
+    "token",
+    "other",
+)
+
+
+@dataclass(frozen=True)
+class Key:
+    """Any zenstage key, classified (see :func:`parse_key`)."""
+
+    kind: str
+    prefix: str
+    robot: str | None = None  # device and bundle keys
+    name: str | None = None  # a simulation request's name, a token's client (or "server")
+    leaf: str | None = None  # a device key's last part: data, cmd, req
+
+
+def parse_key(key: str) -> Key:
+    """Which of the grammar's keys ``key`` is, without judging its device (see
+    :func:`parse_device_key`)."""
+    parts = key.split("/")
+    n = len(parts)
+    p = parts[0]
+    if n == 2 and parts[1] == "bundle":
+        return Key(K_OTHER, p)
+    if n == 3 and parts[2] == "bundle" and parts[1] not in RESERVED:
+        return Key(K_BUNDLE, p, robot=parts[1])
+    if n == 3 and parts[1] == "sim" and parts[2] == "clock":
+        return Key(K_CLOCK, p)
+    if n == 3 and parts[2] == "ready" and parts[1] not in RESERVED:
+        return Key(K_READY, p, robot=parts[1])
+    if n == 4 and parts[1] == "sim" and parts[2] == "req":
+        return Key(K_SIM_REQUEST, p, name=parts[3])
+    if n == 3 and parts[1] == "alive" and parts[2] == "server":
+        return Key(K_TOKEN, p, name="server")
+    if n == 4 and parts[1] == "alive" and parts[2] in ("sync", "client"):
+        return Key(K_TOKEN, p, name=parts[3])
+    if n == 5 and parts[4] in ("data", "cmd"):
+        return Key(K_DEVICE, p, robot=parts[1], leaf=parts[4])
+    if n == 6 and parts[4] == "req":
+        return Key(K_DEVICE, p, robot=parts[1], leaf="req")
+    return Key(K_OTHER, p)
 
 
 @dataclass(frozen=True)
@@ -114,8 +173,8 @@ def parse_device_key(key: str) -> DeviceKey:
         "req",
     ):
         raise WireError(f"key {key!r}: expected <prefix>/<robot>/<interface>/<index>/<leaf>")
-    if parts[2] not in INTERFACES:
-        raise WireError(f"key {key!r}: unknown interface {parts[2]!r}")
+    if not INTERFACE_NAME.match(parts[2]):
+        raise WireError(f"key {key!r}: {parts[2]!r} is not an interface name")
     try:
         index = int(parts[3])
     except ValueError:
@@ -130,9 +189,24 @@ def parse_device_key(key: str) -> DeviceKey:
 # ------------------------------------------------------------------------------------------
 # Encoding
 # ------------------------------------------------------------------------------------------
+#: msgspec's msgpack codec: the same bytes as msgpack-python's ``packb(use_bin_type=True)``
+#: (a test checks), three times faster each way, which the lockstep path pays every step.
+def _numpy_scalar(obj: Any) -> Any:
+    """numpy scalars as the Python numbers msgpack-python writes for them (float64 is a float)."""
+    if isinstance(obj, np.generic):
+        return obj.item()
+    raise TypeError(f"cannot encode {type(obj).__name__}")
+
+
+_ENCODE = msgspec.msgpack.Encoder(enc_hook=_numpy_scalar).encode
+#: A message is a map of string keys, as msgpack-python's ``strict_map_key`` had it (msgspec
+#: would otherwise take array keys as tuples, and a fuzzed ``{(1, 2): 3, "v": 1}`` would pass).
+_DECODE = msgspec.msgpack.Decoder(dict[str, Any]).decode
+
+
 def pack(msg: dict[str, Any]) -> bytes:
     """A schema message -> bytes (adds the version)."""
-    return msgpack.packb({"v": SCHEMA_VERSION, **msg}, use_bin_type=True)
+    return _ENCODE({"v": SCHEMA_VERSION, **msg})
 
 
 def unpack(data: bytes | bytearray | memoryview | None, what: str = "payload") -> dict[str, Any]:
@@ -144,8 +218,10 @@ def unpack(data: bytes | bytearray | memoryview | None, what: str = "payload") -
     if len(data) > MAX_PAYLOAD:
         raise WireError(f"{what}: {len(data)} bytes is over the {MAX_PAYLOAD} byte limit")
     try:
-        msg = msgpack.unpackb(bytes(data), raw=False, strict_map_key=True)
-    except Exception as e:  # msgpack raises several unrelated types
+        msg = _DECODE(data)
+    except msgspec.ValidationError:
+        raise WireError(f"{what}: expected a msgpack map with string keys") from None
+    except Exception as e:  # msgspec.DecodeError, or a malformed extension type
         raise WireError(f"{what}: not msgpack ({type(e).__name__})") from None
     if not isinstance(msg, dict):
         raise WireError(f"{what}: expected a msgpack map, got {type(msg).__name__}")

@@ -9,9 +9,13 @@ step's data before it returns.
 from __future__ import annotations
 
 from ..proxies import wire
-from ..proxies.client import PlayerError
+from ..proxies.transport import PlayerError
 from .devices import DeviceServer
+from .lockstep import Lockstep
 from .world import World
+
+#: The one lockstep client of an in-process transport.
+CLIENT = "in-process"
 
 
 class InProcessTransport:
@@ -22,6 +26,7 @@ class InProcessTransport:
     def __init__(self, world: World, name: str | None = None) -> None:
         self.world = world
         self.dev = DeviceServer(world, name or world.name)
+        self.lockstep = Lockstep(self.dev)
         self.prefix = self.dev.prefix
         self._deliver = None
         self._robot: str | None = None
@@ -36,10 +41,10 @@ class InProcessTransport:
 
     def request(self, key: str, payload: bytes, timeout: float) -> bytes:
         try:
-            parts = key.split("/")
-            if len(parts) == 4 and parts[1] == "sim" and parts[2] == "req":
-                out = self.dev.sim_request(parts[3], payload)
-                if parts[3] == wire.SIM_RESET:
+            k = wire.parse_key(key)
+            if k.kind == wire.K_SIM_REQUEST:
+                out = self.dev.sim_request(k.name, payload)
+                if k.name == wire.SIM_RESET:
                     self._publish()
                 return out
             return self.dev.request(key, payload)
@@ -53,16 +58,19 @@ class InProcessTransport:
             raise PlayerError("PlayerClient", str(e)) from None
 
     def ready(self, tick: int, cmds: list[tuple[str, bytes]]) -> None:
-        for key, payload in cmds:
-            self.command(key, payload)
-        if tick >= self.dev.tick and not self.world.done:
-            self.world.step()
-            self.dev.tick += 1
+        ls = self.lockstep
+        try:
+            ls.apply(cmds)
+        except wire.WireError as e:
+            raise PlayerError("PlayerClient", str(e)) from None
+        ls.mark(CLIENT, tick)
+        if ls.all_ready((CLIENT,)):
+            ls.advance()
         self._publish()
 
     def _publish(self) -> None:
         if self._deliver is not None and self._robot is not None:
-            _msgs, bundle = self.dev.robot_data(self._robot)
+            _msgs, bundle = self.dev.robot_data(self._robot, per_device=False)
             self._deliver(wire.bundle_key(self.prefix, self._robot), bundle)
 
     def server_alive(self) -> bool:

@@ -14,7 +14,6 @@ dies of input. The simulation is only touched under ``self.lock``.
 from __future__ import annotations
 
 import contextlib
-import json
 import sys
 import threading
 import time
@@ -23,8 +22,9 @@ from dataclasses import dataclass
 
 import zenoh
 
-from ..proxies import wire
+from ..proxies import wire, zconfig
 from .devices import DeviceServer
+from .lockstep import Lockstep
 from .world import World
 
 #: Lockstep must not lose a step's data: publishers block rather than drop when queues fill.
@@ -55,42 +55,27 @@ class ServiceError(Exception):
 
 @dataclass
 class ServeOptions:
-    listen: str = wire.endpoint()
+    listen: str | None = None  # None: the config file's, else tcp/127.0.0.1:7447
     name: str | None = None
     sync: bool = True
     speedup: float = 1.0
     zenoh_config: str | None = None
-    stay: bool = False  # keep serving after quit_time (for tools that reset episodes)
+    #: free-running: keep serving after quit_time (Stage quits there). A lockstep server always
+    #: stays: the next lockstep client to arrive starts a fresh episode.
+    stay: bool = False
 
 
-def zenoh_config(
-    mode: str,
-    listen: list[str] | None = None,
-    connect: list[str] | None = None,
-    file: str | None = None,
-) -> zenoh.Config:
-    """A Zenoh config: ``file`` (JSON5) if given, else loopback-only with no scouting."""
-    if file:
-        try:
-            cfg = zenoh.Config.from_file(file)
-        except Exception as e:
-            raise ServiceError(f"{file}: not a usable Zenoh config ({e})") from None
-    else:
-        cfg = zenoh.Config()
-        cfg.insert_json5("scouting/multicast/enabled", "false")
-        cfg.insert_json5("scouting/gossip/enabled", "true")
-    cfg.insert_json5("mode", json.dumps(mode))
-    for what, endpoints in (("listen", listen), ("connect", connect)):
-        if not endpoints:
-            continue
-        try:
-            cfg.insert_json5(f"{what}/endpoints", json.dumps(endpoints))
-        except Exception:
-            raise ServiceError(
-                f"cannot {what} on {', '.join(endpoints)}: not a Zenoh endpoint "
-                "(expected e.g. tcp/127.0.0.1:7447)"
-            ) from None
-    return cfg
+def server_settings(opts: ServeOptions) -> dict:
+    """The server's merged Zenoh settings (``proxies/zconfig.py``); a bad one: ServiceError."""
+    try:
+        return zconfig.settings(
+            "router",
+            listen=[opts.listen] if opts.listen else None,
+            file=opts.zenoh_config,
+            default_listen=[wire.endpoint()],
+        )
+    except zconfig.ConfigError as e:
+        raise ServiceError(str(e)) from None
 
 
 class Service:
@@ -105,24 +90,29 @@ class Service:
             self.dev = DeviceServer(world, self.prefix)
         except ValueError as e:
             raise ServiceError(str(e)) from None
+        self.lockstep = Lockstep(self.dev)
         self.lock = threading.RLock()
         self.cond = threading.Condition(self.lock)
         #: The lockstep clients the clock waits for: those whose liveliness token is up, and
         #: those that asked for a lockstep snapshot and have JOIN_GRACE to show theirs.
         self.sync_clients: set[str] = set()
         self.joining: dict[str, float] = {}  # client -> deadline (time.monotonic())
-        self.ready: dict[str, int] = {}
         self.dropped: Counter[str] = Counter()
         self._logged: set[str] = set()
         self._stop = threading.Event()
-        cfg = zenoh_config("router", listen=[opts.listen], file=opts.zenoh_config)
+        self.settings = server_settings(opts)
+        self.endpoints = ", ".join(self.settings["listen"]["endpoints"])
+        try:
+            cfg = zconfig.build(self.settings, opts.zenoh_config)
+        except zconfig.ConfigError as e:
+            raise ServiceError(str(e)) from None
         try:
             self.session = zenoh.open(cfg)
         except Exception as e:
             msg = str(e).split(" at /")[0]
             if "Address already in use" in msg:
-                msg = f"{opts.listen} is already in use (another zenstage serve?)"
-            raise ServiceError(f"cannot listen on {opts.listen}: {msg}") from None
+                msg = f"{self.endpoints} is already in use (another zenstage serve?)"
+            raise ServiceError(f"cannot listen on {self.endpoints}: {msg}") from None
         s = self.session
         self.publishers = {}
         #: key -> is anyone subscribed? Kept by Zenoh matching listeners, so that a step costs
@@ -139,7 +129,6 @@ class Service:
             self._listeners.append(pub.declare_matching_listener(self._matcher(k)))
         self.clock_pub = self.publishers[wire.clock_key(self.prefix)]
         p = self.prefix
-        self._ready_key = wire.ready_key(p)
         self._subs = [
             # one subscriber for everything clients put: one Python callback per message
             s.declare_subscriber(f"{p}/**", self._on_put, allowed_origin=zenoh.Locality.REMOTE),
@@ -181,7 +170,7 @@ class Service:
         except Exception as e:  # never die of input
             self._drop(key, f"{type(e).__name__}: {e}")
 
-    def _on_ready(self, sample: zenoh.Sample) -> None:
+    def _on_ready(self, sample: zenoh.Sample, robot: str) -> None:
         source = str(sample.key_expr)
         try:
             msg = wire.unpack(sample.payload.to_bytes(), "ready")
@@ -198,16 +187,11 @@ class Service:
             with self.cond:
                 if client not in self.sync_clients:  # not an impostor's clock, nor its commands
                     raise wire.WireError(f"ready: {client!r} is not a lockstep client")
-                for item in cmds:
-                    try:
-                        if not (isinstance(item, list) and len(item) == 2):
-                            raise wire.WireError("ready: each command must be [key, payload]")
-                        self.dev.command(item[0], item[1])
-                    except Exception as e:  # a bad command is dropped, the others still apply
-                        self._drop(
-                            f"{item[0] if isinstance(item, list) else item} ({client})", str(e)
-                        )
-                self.ready[client] = max(tick, self.ready.get(client, -1))
+                # a bad command, or one for another robot, is dropped; the others still apply
+                self.lockstep.apply(
+                    cmds, lambda key, why: self._drop(f"{key} ({client})", why), robot=robot
+                )
+                self.lockstep.mark(client, tick)
                 self._step_if_ready()
         except wire.WireError as e:
             self._drop(source, str(e))
@@ -217,26 +201,40 @@ class Service:
     def _on_put(self, sample: zenoh.Sample) -> None:
         """Dispatch what a client put: a ready mark, a command, or an unknown key (dropped)."""
         key = str(sample.key_expr)
-        if key == self._ready_key:
-            self._on_ready(sample)
+        k = wire.parse_key(key)
+        if k.kind == wire.K_READY:
+            self._on_ready(sample, k.robot)
             return
-        parts = key.split("/")
-        if len(parts) == 5 and parts[4] == "cmd":
+        if k.kind == wire.K_DEVICE and k.leaf == "cmd":
             self._on_command(sample)
             return
-        reason = "clients do not publish data" if parts[-1] in ("data", "clock") else "unknown key"
-        self._drop(key, reason)
+        published = k.kind in (wire.K_CLOCK, wire.K_BUNDLE) or k.leaf == "data"
+        self._drop(key, "clients do not publish data" if published else "unknown key")
 
     def _on_token(self, sample: zenoh.Sample) -> None:
-        client = str(sample.key_expr).rsplit("/", 1)[-1]
+        client = wire.parse_key(str(sample.key_expr)).name
         with self.cond:
             self.joining.pop(client, None)
             if sample.kind == zenoh.SampleKind.DELETE:
                 self.sync_clients.discard(client)
-                self.ready.pop(client, None)
+                self.lockstep.forget(client)
             else:
-                self.sync_clients.add(client)
+                self._join(client)
             self._step_if_ready()
+
+    def _join(self, client: str) -> None:
+        """A lockstep client arrives (lock held). The first one after a quiet spell gets a fresh
+        episode from the world's seed: a controller started on a served world begins at
+        step 0, not where the last one left it (or after its quit_time)."""
+        if client in self.sync_clients:
+            return
+        first = not self.sync_clients
+        self.sync_clients.add(client)
+        w = self.world
+        if first and self.opts.sync and (w.done or w.step_count > 0):
+            self.dev.reset(w.seed)
+            self._publish()
+            self.cond.notify_all()
 
     def _expire_joiners(self) -> bool:
         """Stop waiting for snapshot-registered clients that never showed a token (lock held)."""
@@ -245,7 +243,7 @@ class Service:
         for c in late:
             del self.joining[c]
             self.sync_clients.discard(c)
-            self.ready.pop(c, None)
+            self.lockstep.forget(c)
             self._drop(
                 f"{wire.sim_request_key(self.prefix, wire.SIM_SNAPSHOT)} ({c})",
                 f"lockstep client {c!r} never showed its liveliness token",
@@ -271,22 +269,24 @@ class Service:
 
     def _on_sim_request(self, query: zenoh.Query) -> None:
         def handle(key: str, payload: bytes | None) -> bytes:
-            req = key.rsplit("/", 1)[-1]
+            req = wire.parse_key(key).name
             if req == wire.SIM_SNAPSHOT:
-                out = self.dev.sim_request(req, payload)  # checks the request first
+                self.dev.sim_request(req, payload)  # checks the request first
                 msg = wire.unpack(payload, "snapshot")
                 client = msg.get("client")
                 fresh = isinstance(client, str) and client and client not in self.sync_clients
                 if msg.get("sync") is True and fresh:  # registered before it sees this step
                     self.joining[client] = time.monotonic() + JOIN_GRACE
-                    self.sync_clients.add(client)
-                return out
+                    self._join(client)
+                return self.dev.sim_request(req, payload)  # after any fresh episode
             if req == "stats":
                 return wire.pack(
                     {
                         "dropped": dict(self.dropped),
                         "tick": self.dev.tick,
-                        "sync_clients": {c: self.ready.get(c, -1) for c in self.sync_clients},
+                        "sync_clients": {
+                            c: self.lockstep.marks.get(c, -1) for c in self.sync_clients
+                        },
                     }
                 )
             out = self.dev.sim_request(req, payload)
@@ -305,7 +305,8 @@ class Service:
             bkey = wire.bundle_key(self.prefix, robot)
             if not (listening[bkey] or any(listening[self.dev.key(d)] for d in devs)):
                 continue
-            msgs, bundle = self.dev.robot_data(robot)
+            per_device = any(listening[self.dev.key(d)] for d in devs)
+            msgs, bundle = self.dev.robot_data(robot, per_device)
             for key, payload in msgs:
                 if listening[key]:
                     self.publishers[key].put(payload)
@@ -332,14 +333,10 @@ class Service:
             self.cond.notify_all()  # the main loop handles the episode's end (quit_time)
 
     def _all_ready(self) -> bool:
-        t = self.dev.tick
-        return bool(self.sync_clients) and all(
-            self.ready.get(c, -1) >= t for c in self.sync_clients
-        )
+        return self.lockstep.all_ready(self.sync_clients)
 
     def _advance(self) -> None:
-        self.world.step()
-        self.dev.tick += 1
+        self.lockstep.advance()
         self._publish()
 
     def run(self) -> int:
@@ -353,9 +350,10 @@ class Service:
             while not self._stop.is_set():
                 with self.cond:
                     if w.done:
-                        if w.episode.status == "timeout" and not self.opts.stay:
+                        timeout = w.episode.status == "timeout"
+                        if timeout and not self.opts.stay and not self.opts.sync:
                             self.log(f"zenstage serve: quit_time {w.quit_time:g} s reached")
-                            break
+                            break  # Stage quits at quit_time; lockstep waits for the next client
                         self.cond.wait(WAIT_SLICE)  # until a reset starts a new episode
                         continue
                     if self.opts.sync:  # steps happen in _step_if_ready

@@ -251,6 +251,16 @@ def _bad_values(rng: random.Random) -> list:
     ]
 
 
+def check_reply(reply, key: str) -> None:
+    """A fuzzed request's answer: a msgpack map, or one line of error naming the request."""
+    if reply.ok is not None:
+        assert isinstance(wire.unpack(reply.ok.payload.to_bytes(), key), dict)
+        return
+    msg = wire.unpack(reply.err.payload.to_bytes(), key)["error"]
+    assert msg and "\n" not in msg and "Traceback" not in msg, msg
+    assert not msg.startswith("internal error"), msg
+
+
 def fuzz_payload(rng: random.Random, key: str) -> bytes:
     """One random or malformed payload; never a well-formed request that changes the world."""
     kind = rng.randrange(8)
@@ -260,7 +270,7 @@ def fuzz_payload(rng: random.Random, key: str) -> bytes:
     if kind == 1:  # valid msgpack, not a map
         return msgpack.packb(rng.choice([None, 1, -5, "x", [1, 2], 3.5, b"raw", True]))
     if kind == 2:  # a map without or with a wrong schema version
-        v = rng.choice([None, 0, 2, 99, "1", 1.0001, [1], -1])
+        v = rng.choice([None, 0, wire.SCHEMA_VERSION - 1, 99, "1", 1.0001, [1], -1])
         m = {"vel": [0.1, 0.0, 0.0], "pos": [1.0, 1.0, 0.0], "seed": 1, "name": "r0"}
         if v is not None:
             m["v"] = v
@@ -280,46 +290,61 @@ def fuzz_payload(rng: random.Random, key: str) -> bytes:
                 "client",
             ]
         )
-        m = {"v": 1, field: rng.choice(bad)}
+        m = {"v": wire.SCHEMA_VERSION, field: rng.choice(bad)}
         if key.endswith("/reset") and field == "seed":
             m["seed"] = rng.choice(["a", -1, -(2**63), 1.5, True, None, [1], math.nan])
         elif key.endswith("/reset"):
             m["seed"] = "not a seed"
         return msgpack.packb(m)
     if kind == 4:  # version 1 with fields missing or unknown
-        m = {"v": 1, rng.choice(["zzz", "Vel", "", "x" * 100]): 1}
+        m = {"v": wire.SCHEMA_VERSION, rng.choice(["zzz", "Vel", "", "x" * 100]): 1}
         if key.endswith("/reset"):
             m["seed"] = -7
         if key.endswith("/snapshot"):
             m.update(robot="r9", client="fuzz", sync=True)
         return msgpack.packb(m)
     if kind == 5:  # truncated msgpack
-        full = msgpack.packb({"v": 1, "vel": [0.1, 0.2, 0.3], "pad": "p" * 20})
+        full = msgpack.packb({"v": wire.SCHEMA_VERSION, "vel": [0.1, 0.2, 0.3], "pad": "p" * 20})
         return full[: rng.randrange(1, len(full))]
     if kind == 6:  # a map with non-string keys (msgpack allows them)
-        return msgpack.packb({1: 2, "v": 1, (1, 2): 3}, strict_types=False)
+        return msgpack.packb({1: 2, "v": wire.SCHEMA_VERSION, (1, 2): 3}, strict_types=False)
     return b""  # empty
 
 
 def ready_payload(rng: random.Random) -> bytes:
     """Malformed or impostor 'done with step k' messages (clients that never registered)."""
     cases = [
-        {"v": 1},
-        {"v": 1, "client": 5, "tick": 0, "cmds": []},
-        {"v": 1, "client": "fuzz", "tick": "0", "cmds": []},
-        {"v": 1, "client": "fuzz", "tick": 0, "cmds": "x"},
-        {"v": 1, "client": f"fuzz{rng.randrange(100)}", "tick": rng.randrange(10**6), "cmds": []},
-        {"v": 1, "client": "fuzz", "tick": 2**63 - 1, "cmds": [[1, 2]]},
-        {"v": 1, "client": "fuzz", "tick": 3, "cmds": [["s1/r0/position2d/0/cmd", 5]]},
-        {"v": 1, "client": "fuzz", "tick": 3, "cmds": [["s1/r0/position2d/0/cmd", b"\x00"]]},
+        {"v": wire.SCHEMA_VERSION},
+        {"v": wire.SCHEMA_VERSION, "client": 5, "tick": 0, "cmds": []},
+        {"v": wire.SCHEMA_VERSION, "client": "fuzz", "tick": "0", "cmds": []},
+        {"v": wire.SCHEMA_VERSION, "client": "fuzz", "tick": 0, "cmds": "x"},
         {
-            "v": 1,
+            "v": wire.SCHEMA_VERSION,
+            "client": f"fuzz{rng.randrange(100)}",
+            "tick": rng.randrange(10**6),
+            "cmds": [],
+        },
+        {"v": wire.SCHEMA_VERSION, "client": "fuzz", "tick": 2**63 - 1, "cmds": [[1, 2]]},
+        {
+            "v": wire.SCHEMA_VERSION,
+            "client": "fuzz",
+            "tick": 3,
+            "cmds": [["s1/r0/position2d/0/cmd", 5]],
+        },
+        {
+            "v": wire.SCHEMA_VERSION,
+            "client": "fuzz",
+            "tick": 3,
+            "cmds": [["s1/r0/position2d/0/cmd", b"\x00"]],
+        },
+        {
+            "v": wire.SCHEMA_VERSION,
             "client": "fuzz",
             "tick": 3,
             "cmds": [["s1/r0/position2d/0/cmd", wire.pack({"vel": [0.5, 0.0, 0.0]})]],
         },
-        {"v": 1, "client": "fuzz", "tick": -1, "cmds": [["nonsense", b""]] * 50},
-        {"v": 2, "client": "fuzz", "tick": 0, "cmds": []},
+        {"v": wire.SCHEMA_VERSION, "client": "fuzz", "tick": -1, "cmds": [["nonsense", b""]] * 50},
+        {"v": wire.SCHEMA_VERSION + 1, "client": "fuzz", "tick": 0, "cmds": []},
     ]
     if rng.random() < 0.5:
         return msgpack.packb(rng.choice(cases))
@@ -404,7 +429,7 @@ def test_fuzz_while_driving(server):
                 break
             r = rng.random()
             if i < OVERSIZED:
-                key = rng.choice(["s1/r0/position2d/0/cmd", wire.ready_key("s1"), "s1/foo"])
+                key = rng.choice(["s1/r0/position2d/0/cmd", wire.ready_key("s1", "r0"), "s1/foo"])
                 session.put(key, b"\x81" + b"\x00" * (wire.MAX_PAYLOAD + 16))
                 sent["oversized"] += 1
             elif r < 0.55:
@@ -412,7 +437,7 @@ def test_fuzz_while_driving(server):
                 session.put(key, fuzz_payload(rng, key))
                 sent["put"] += 1
             elif r < 0.8:
-                session.put(wire.ready_key("s1"), ready_payload(rng))
+                session.put(wire.ready_key("s1", "r0"), ready_payload(rng))
                 sent["ready"] += 1
             else:
                 key = rng.choice(GET_KEYS)
@@ -421,7 +446,7 @@ def test_fuzz_while_driving(server):
                     far = rng.choice([1e308, -1e308, 1e12, 2.0])
                     payload = wire.pack({"name": "r0", "pose": [far, -far, far]})
                 for reply in session.get(key, payload=payload, timeout=5.0):
-                    assert reply.ok is not None or reply.err is not None
+                    check_reply(reply, key)
                 sent["get"] += 1
             if i % 500 == 0:
                 time.sleep(0.002)  # let the driver's Reads through now and then
@@ -439,7 +464,7 @@ def test_fuzz_while_driving(server):
         assert sum(dropped.values()) > 0
         groups = {
             "commands": [k for k in dropped if "/cmd" in k],
-            "ready": [k for k in dropped if k.startswith(wire.ready_key("s1"))],
+            "ready": [k for k in dropped if k.startswith(wire.ready_key("s1", "r0"))],
             "requests": [k for k in dropped if "/req/" in k],
             "unknown keys": [k for k in dropped if k in ("s1/foo", "s1/r0", "s1/sim/cmd")],
         }
