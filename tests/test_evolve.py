@@ -16,7 +16,7 @@ from zenstage.client.stl import genome as genome_mod
 from zenstage.client.stl import params as params_mod
 from zenstage.client.stl.genome import Behaviour
 from zenstage.server import world as world_mod
-from zenstage.tools import evolve
+from zenstage.tools import checkpoint, common, evaluation, ga
 from zenstage.tools.route import Route
 
 TRAINING = str(WORLDS / "training.world")
@@ -39,10 +39,10 @@ def _b(antigen: int, T: int, S: int, score: float = 50.0, **kw) -> Behaviour:
 
 # -- operators -------------------------------------------------------------------------------
 def test_crossover_averages_when_types_agree_and_copies_otherwise():
-    a = evolve.Robot([_b(0, 2, 100, 40.0, F=10), _b(1, 3, 200)])
-    b = evolve.Robot([_b(0, 2, 301, 61.0, F=21, D=2), _b(1, 4, 900)])
+    a = ga.Robot([_b(0, 2, 100, 40.0, F=10), _b(1, 3, 200)])
+    b = ga.Robot([_b(0, 2, 301, 61.0, F=21, D=2), _b(1, 4, 900)])
     for seed in range(20):
-        child = evolve.crossover(a, b, np.random.default_rng(seed))
+        child = ga.crossover(a, b, np.random.default_rng(seed))
         # same T: S (100 + 301) / 2 = 200.5 -> 201, F (10 + 21) / 2 -> 16, score 50.5
         assert (child[0].T, child[0].S, child[0].F, child[0].score) == (2, 201, 16, 50.5)
         assert child[0].D in (1, 2)
@@ -55,12 +55,12 @@ def test_mutation_rate_zero_keeps_and_rate_one_redraws_within_limits():
     lim = genome_mod.limits(p)
     rng = np.random.default_rng(0)
     rows = [genome_mod.random_behaviour(j, rng, p) for j in range(8)]
-    assert evolve.mutate(rows, 0.0, rng, lim) == rows
-    changed = evolve.mutate(rows, 1.0, rng, lim)
+    assert ga.mutate(rows, 0.0, rng, lim) == rows
+    changed = ga.mutate(rows, 1.0, rng, lim)
     assert [b.antigen for b in changed] == list(range(8))
     assert [b.score for b in changed] == [b.score for b in rows]
     for b in changed:
-        for g in evolve.GENES:
+        for g in ga.GENES:
             lo, hi = lim[g]
             assert lo <= getattr(b, g) <= hi
     assert changed != rows
@@ -69,9 +69,9 @@ def test_mutation_rate_zero_keeps_and_rate_one_redraws_within_limits():
 def test_roulette_follows_mu_and_never_draws_the_excluded_parent():
     rng = np.random.default_rng(1)
     mu = np.array([0.7, 0.2, 0.1])
-    draws = [evolve.roulette(mu, rng) for _ in range(4000)]
+    draws = [ga.roulette(mu, rng) for _ in range(4000)]
     assert abs(draws.count(0) / 4000 - 0.7) < 0.03
-    assert all(evolve.roulette(mu, rng, exclude=0) != 0 for _ in range(500))
+    assert all(ga.roulette(mu, rng, exclude=0) != 0 for _ in range(500))
 
 
 def test_next_generation_keeps_the_elite_and_the_population_size():
@@ -79,10 +79,10 @@ def test_next_generation_keeps_the_elite_and_the_population_size():
     rng = np.random.default_rng(2)
     robots = []
     for k in range(6):
-        r = evolve.random_robot(rng, p)
+        r = ga.random_robot(rng, p)
         r.task_time, r.collisions, r.status = 100.0 + 50 * k, k, "goal"
         robots.append(r)
-    nxt = evolve.next_generation(robots, p, 0.05, rng)
+    nxt = ga.next_generation(robots, p, 0.05, rng)
     assert len(nxt) == 6
     # the fittest (least t + rho c) passes unchanged, due to run again (its figures averaged)
     assert nxt[0].behaviours == robots[0].behaviours and nxt[0].task_time == 100.0
@@ -91,8 +91,8 @@ def test_next_generation_keeps_the_elite_and_the_population_size():
 
 
 def test_an_elite_keeps_the_mean_of_its_evaluations():
-    r = evolve.Robot([])
-    row = evolve.behaviour_row(_b(0, 2, 100))
+    r = ga.Robot([])
+    row = ga.behaviour_row(_b(0, 2, 100))
     res = {"behaviours": [row], "replacements": 1}
     r.absorb(
         {
@@ -122,12 +122,12 @@ def test_an_elite_keeps_the_mean_of_its_evaluations():
 
 
 def test_a_time_out_scores_the_limit_plus_the_route_it_did_not_cover():
-    r = evolve.Robot([], task_time=600.0, collisions=2, status="timeout", progress=0.75)
+    r = ga.Robot([], task_time=600.0, collisions=2, status="timeout", progress=0.75)
     w = params_mod.defaults().ltl.timeout_weight
     assert r.selection_time() == pytest.approx(600.0 * math.exp(w * 0.25))
     assert r.cost(1.0) == pytest.approx(600.0 * math.exp(w * 0.25) + 2.0)
-    done = evolve.Robot([], task_time=599.0, collisions=0, status="goal", progress=1.0)
-    assert done.cost(1.0) < evolve.Robot([], 600.0, 0, "timeout", progress=0.99).cost(1.0)
+    done = ga.Robot([], task_time=599.0, collisions=0, status="goal", progress=1.0)
+    assert done.cost(1.0) < ga.Robot([], 600.0, 0, "timeout", progress=0.99).cost(1.0)
 
 
 def test_route_measures_the_way_through_the_doors_not_the_straight_line():
@@ -144,15 +144,15 @@ def test_route_measures_the_way_through_the_doors_not_the_straight_line():
 def test_evaluation_is_a_pure_function_of_its_task(short_params):
     p = params_mod.load(short_params)
     rng = np.random.default_rng(4)
-    robot = evolve.random_robot(rng, p)
+    robot = ga.random_robot(rng, p)
     task = {
         "key": [0, 0],
         "worlds": [TRAINING],
         "params": short_params,
         "seed": 17,
-        "behaviours": [evolve.behaviour_row(b) for b in robot.behaviours],
+        "behaviours": [ga.behaviour_row(b) for b in robot.behaviours],
     }
-    a, b = evolve.evaluate(dict(task)), evolve.evaluate(dict(task))
+    a, b = evaluation.evaluate(dict(task)), evaluation.evaluate(dict(task))
     assert a == b
     assert a["status"] == "timeout" and a["task_time"] == 40.0  # a time-out scores the limit
     assert 0.0 <= a["progress"] < 1.0
@@ -199,7 +199,7 @@ def test_interrupted_evolution_resumes_to_the_same_file(tmp_path, short_params):
     assert ckpt.exists(), "no checkpoint after the first generation"
     os.kill(proc.pid, signal.SIGINT)
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == evolve.EXIT_INTERRUPTED, err
+    assert proc.returncode == common.EXIT_INTERRUPTED, err
     assert "interrupted; the same command resumes" in err and "Traceback" not in err
     assert not cut.exists() and ckpt.exists()
     r = subprocess.run([*cmd, "--workers", "2"], capture_output=True, text=True, timeout=240)
@@ -212,9 +212,9 @@ def test_interrupted_evolution_resumes_to_the_same_file(tmp_path, short_params):
 def test_a_checkpoint_of_another_evolution_is_refused_in_one_line(tmp_path, short_params):
     out = tmp_path / "g.txt"
     ckpt = tmp_path / "g.txt.checkpoint"
-    world = evolve.resolve_world("worlds/training.world")
-    s = evolve.Settings((world,), 2, 4, 0.05, 99, short_params)
-    evolve.save_checkpoint(ckpt, s, evolve.initial_populations(s, params_mod.load(short_params)))
+    world = common.resolve_world("worlds/training.world")
+    s = ga.Settings((world,), 2, 4, 0.05, 99, short_params)
+    checkpoint.save_checkpoint(ckpt, s, ga.initial_populations(s, params_mod.load(short_params)))
     r = _evolve(out, short_params)
     assert r.returncode == 2
     assert r.stderr.count("\n") == 1 and "checkpoint of another evolution" in r.stderr

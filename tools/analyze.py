@@ -25,15 +25,15 @@ import numpy as np
 
 from ..client.stl.antigens import NAMES as ANTIGEN_NAMES
 from ..client.stl.behaviours import NAMES as TYPE_NAMES
+from .common import EXIT_USER_ERROR, UserError
 from .report import MODE_LABELS, worlds_of
 
-EXIT_USER_ERROR = 2
 #: Short column headings for the eight antigens (file codes 0..7).
 ANTIGEN_HEADS = ("unseen", "seen", "obst R", "obst B", "obst L", "coll R", "coll B", "coll L")
 TYPE_HEADS = ("wander 1", "wander 2", "turn fwd", "spot", "turn back", "track")
 
 
-class AnalyzeError(ValueError):
+class AnalyzeError(UserError):
     """A missing or unreadable run file: one line for the user."""
 
 

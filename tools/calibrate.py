@@ -43,8 +43,9 @@ from ..client.stl import genome as genome_mod
 from ..client.stl import params as params_mod
 from ..client.stl.network import IDIOTYPIC, RL
 from . import worldgen
-from .evolve import make_executor
-from .experiment import GENOME, RUNS_FILE, _shown, append, pair_seed, read_done, run_job
+from .common import EXIT_INTERRUPTED, EXIT_USER_ERROR, GENOME, UserError
+from .executors import make_executor
+from .experiment import RUNS_FILE, _shown, append, pair_seed, read_done, run_job
 
 CALIBRATION = worldgen.WORLDS / "calibration"
 #: The Pioneer's calibration worlds (short name -> file).
@@ -56,11 +57,9 @@ WORLDS = {
 EPUCK_WORLD = ("training", worldgen.TRAINING)
 MODES = (IDIOTYPIC, RL)
 REPORT_FILE = "calibration.md"
-EXIT_USER_ERROR = 2
-EXIT_INTERRUPTED = 130
 
 
-class CalibrateError(ValueError):
+class CalibrateError(UserError):
     """A bad option or file: one line for the user."""
 
 

@@ -10,11 +10,9 @@ from __future__ import annotations
 
 import argparse
 import sys
-from importlib import metadata
 
 from ..server.worldfile import WorldFileError
-
-EXIT_USER_ERROR = 2
+from .common import EXIT_USER_ERROR, version
 
 
 class Formatter(argparse.RawDescriptionHelpFormatter):
@@ -37,13 +35,6 @@ class Parser(argparse.ArgumentParser):
     def error(self, message: str):  # noqa: D401 - argparse's hook
         print(f"{self.prog}: {message} (see {self.prog} --help)", file=sys.stderr)
         raise SystemExit(EXIT_USER_ERROR)
-
-
-def version() -> str:
-    try:
-        return metadata.version("zenstage")
-    except metadata.PackageNotFoundError:  # pragma: no cover - run from a bare checkout
-        return "unknown"
 
 
 def _load_world(path: str, seed: int = 0, quiet: bool = False):

@@ -24,10 +24,7 @@ from ..proxies import PlayerClient, PlayerError
 from ..server import world as world_mod
 from ..server.worldfile import WorldFileError
 from . import procs, render
-
-ROOT = Path(__file__).resolve().parents[1]
-WORLDS = ROOT / "worlds"
-GENOME = ROOT / "genomes" / "epuck-evolved.txt"
+from .common import EXIT_RUN_ERROR, EXIT_USER_ERROR, GENOME, WORLDS
 
 
 def run(
@@ -71,7 +68,7 @@ def picture(w: world_mod.World, trail: np.ndarray, out: str, title: str) -> None
     plt.close(fig)
 
 
-def _fail(msg: str, code: int = 2) -> int:
+def _fail(msg: str, code: int = EXIT_USER_ERROR) -> int:
     print(f"zenstage demo: {msg}", file=sys.stderr, flush=True)
     return code
 
@@ -98,7 +95,7 @@ def main(args: argparse.Namespace) -> int:
     except (genome_mod.GenomeError, procs.ServerStartError, PlatformError) as e:
         return _fail(str(e))
     except PlayerError as e:
-        return _fail(str(e), 1)
+        return _fail(str(e), EXIT_RUN_ERROR)
     o = res["outcome"]
     print(
         f"demo: {Path(world).name}: {o.status} at {o.task_time:.1f} s sim time, "

@@ -36,22 +36,19 @@ from ..client.stl import params as params_mod
 from ..client.stl.loop import PoseTrail
 from ..client.stl.network import IDIOTYPIC, RL
 from . import analyze, report, stats
-from .evolve import EvolveError, Executor, make_executor
+from .common import EXIT_INTERRUPTED, EXIT_USER_ERROR, GENOME, ROOT, UserError
+from .common import resolve_world as find_world
+from .executors import Executor, make_executor
 
-ROOT = Path(__file__).resolve().parents[1]
-WORLDS = ROOT / "worlds"
-GENOME = ROOT / "genomes" / "epuck-evolved.txt"
 RUNS_FILE = "runs.jsonl"
 DIAGNOSTICS_FILE = "diagnostics.md"
 MODES = (IDIOTYPIC, RL)
 #: Poses kept for the trail pictures: one every this many control cycles (0.1 s each).
 PATH_EVERY = 5
 PLATFORM_OF_WORLD = {"training": "epuck"}
-EXIT_USER_ERROR = 2
-EXIT_INTERRUPTED = 130
 
 
-class ExperimentError(ValueError):
+class ExperimentError(UserError):
     """A bad option, genome, world or results file: one line for the user."""
 
 
@@ -80,17 +77,12 @@ def pair_seed(seed: int, world: str, run: int) -> int:
 
 
 def resolve_world(name: str) -> tuple[str, str]:
-    """(short name, file) for ``s1`` or a path to a .world file (bundled ones as worlds/...)."""
-    p = Path(name)
-    if p.suffix == ".world":
-        if not p.exists():
-            raise ExperimentError(f"{name}: no such world file")
-        return p.stem, _shown(p)
-    f = WORLDS / f"{name}.world"
-    if not f.exists():
-        known = ", ".join(sorted(q.stem for q in WORLDS.glob("*.world")))
-        raise ExperimentError(f"--worlds {name}: no bundled world of that name (known: {known})")
-    return name, _shown(f)
+    """(short name, file as records keep it) for ``s1`` or a path to a world file."""
+    try:
+        f = Path(find_world(name))
+    except UserError as e:
+        raise ExperimentError(f"--worlds {e}") from None
+    return f.stem, _shown(f)
 
 
 def _shown(p: Path) -> str:
@@ -371,7 +363,7 @@ def main(args: argparse.Namespace) -> int:
         done = read_done(runs_path)
         todo = missing(jobs, done, runs_path)
         executor = make_executor(args.workers, args.scheduler) if todo else Executor()
-    except (ExperimentError, EvolveError, genome_mod.GenomeError, params_mod.ParamsError) as e:
+    except (UserError, genome_mod.GenomeError, params_mod.ParamsError) as e:
         print(f"zenstage experiment: {e}", file=sys.stderr)
         return EXIT_USER_ERROR
     except OSError as e:

@@ -19,9 +19,8 @@ from ..client.examples.wander import Wander
 from ..proxies import PlayerClient, Position2dProxy, RangerProxy
 from ..server import world as world_mod
 from . import procs
+from .common import WORLDS
 from .simbench import arena_world_text
-
-WORLDS = Path(__file__).resolve().parents[1] / "worlds"
 
 ECHO = textwrap.dedent(
     """

@@ -20,7 +20,10 @@ from pathlib import Path
 import numpy as np
 
 from ..client.stl import params as params_mod
-from . import evolve
+from . import evolve, executors
+from .common import resolve_world
+from .evaluation import evaluate, make_task
+from .ga import Settings, random_robot
 
 EVOLVE_TARGET_S = 300.0
 PAPER_WEBOTS_S = 25 * 60.0  # the paper's ref. [17]: about 25 minutes in Webots
@@ -32,24 +35,22 @@ SAMPLE_ROBOTS = 8
 def _sample_tasks(n: int) -> list[dict]:
     p = params_mod.defaults()
     rng = np.random.default_rng(12345)
-    worlds = tuple(evolve.resolve_world(w) for w in evolve.DEFAULT_WORLDS)
-    return [
-        evolve.make_task([0, k], worlds, None, k, evolve.random_robot(rng, p)) for k in range(n)
-    ]
+    worlds = tuple(resolve_world(w) for w in evolve.DEFAULT_WORLDS)
+    return [make_task([0, k], worlds, None, k, random_robot(rng, p)) for k in range(n)]
 
 
-def _rate(executor: evolve.Executor, tasks: list[dict]) -> float:
+def _rate(executor: executors.Executor, tasks: list[dict]) -> float:
     t0 = time.perf_counter()
-    n = sum(1 for _ in executor.imap(evolve.evaluate, tasks))
+    n = sum(1 for _ in executor.imap(evaluate, tasks))
     return n / (time.perf_counter() - t0)
 
 
 def bench_evolve(steps: int = 0) -> dict:
     """Evaluations/s on 1 and all cores, then the full default evolution's wall time."""
     tasks = _sample_tasks(steps or SAMPLE_ROBOTS)
-    one = _rate(evolve.Executor(), tasks)
-    cores = evolve.cpu_count()
-    ex = evolve.make_executor(cores, None)
+    one = _rate(executors.Executor(), tasks)
+    cores = executors.cpu_count()
+    ex = executors.make_executor(cores, None)
     try:
         _rate(ex, tasks[: ex.workers])  # start the workers (spawn, imports, world load)
         many = _rate(ex, tasks)
@@ -57,9 +58,9 @@ def bench_evolve(steps: int = 0) -> dict:
         ex.close()
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "epuck-evolved.txt"
-        worlds = tuple(evolve.resolve_world(w) for w in evolve.DEFAULT_WORLDS)
-        s = evolve.Settings(worlds, 5, 10, 0.05, 1, None)
-        ex = evolve.make_executor(None, None)
+        worlds = tuple(resolve_world(w) for w in evolve.DEFAULT_WORLDS)
+        s = Settings(worlds, 5, 10, 0.05, 1, None)
+        ex = executors.make_executor(None, None)
         t0 = time.perf_counter()
         try:
             res = evolve.evolve(s, out, ex)

@@ -13,15 +13,14 @@ import os
 import resource
 import tempfile
 import time
-from pathlib import Path
 
 import numpy as np
 import pymunk
 
 from ..server import world as world_mod
 from ..server.raycast import CAMERA, place_rays
+from .common import WORLDS
 
-WORLDS = Path(__file__).resolve().parents[1] / "worlds"
 #: Sonar-only Pioneers in the sensor benchmark; the arena grows to keep 3 m between robots.
 SENSOR_ROBOT_COUNTS = (1, 10, 100, 1000)
 SENSOR_PITCH_M = 3.0

@@ -18,8 +18,8 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-WORLDS = ROOT / "worlds"
+from .common import WORLDS
+
 TRAINING = WORLDS / "training.world"
 MIRROR = WORLDS / "training-mirror.world"
 PIONEER = WORLDS / "calibration" / "training-pioneer.world"

@@ -1,0 +1,58 @@
+"""What the zenstage tools share: where the bundled files are, world names, exit codes.
+
+One place for the paths (the bundled worlds, the shipped genome), the one way a world is named
+on the command line (a file, else a bundled world of that name), the exit codes every command
+uses, and the user-error type whose message is the one line a command prints.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from importlib import metadata
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+WORLDS = ROOT / "worlds"
+GENOMES = ROOT / "genomes"
+GENOME = GENOMES / "epuck-evolved.txt"
+
+EXIT_RUN_ERROR = 1
+EXIT_USER_ERROR = 2
+EXIT_INTERRUPTED = 130
+
+
+class UserError(ValueError):
+    """A bad option or file: its message is the one line a command prints."""
+
+
+def resolve_world(name: str) -> str:
+    """A world file as given on the command line: the file if it exists, else the bundled world
+    of that name (``s1``, ``s1.world`` or ``worlds/s1.world``)."""
+    p = Path(name)
+    if p.is_file():
+        return str(p)
+    if not p.is_absolute():
+        for cand in (WORLDS / p.name, WORLDS / f"{p.name}.world"):
+            if cand.is_file():
+                return str(cand)
+    known = ", ".join(sorted(q.stem for q in WORLDS.glob("*.world")))
+    raise UserError(
+        f"{name}: no such world file, and no bundled world of that name (known: {known})"
+    )
+
+
+def version() -> str:
+    """zenstage's installed version."""
+    try:
+        return metadata.version("zenstage")
+    except metadata.PackageNotFoundError:  # pragma: no cover - run from a bare checkout
+        return "unknown"
+
+
+def file_digest(*paths: str | Path) -> str:
+    """SHA-256 of the files' contents (in order): the same content by any path is the same."""
+    h = hashlib.sha256()
+    for p in paths:
+        h.update(Path(p).read_bytes())
+        h.update(b"\0")
+    return h.hexdigest()[:16]
