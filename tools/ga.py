@@ -51,10 +51,16 @@ class Robot:
         return self.task_time is not None and not self.due
 
     def absorb(self, res: dict) -> None:
-        """Take an evaluation's result: its final behaviours, and the mean of its figures over
-        every evaluation so far (a robot that keeps its place must keep being good)."""
+        """Take an evaluation's result: the mean of its figures over every evaluation so far
+        (a robot that keeps its place must keep being good), and the behaviours the run left.
+
+        A robot's first run keeps what its run learned (the RL-assisted part). An elite's
+        re-run keeps them only if it reached the goal in every world: a failed re-run's
+        replacements were exploration, and must not undo the behaviours that made it an elite.
+        """
         n = self.evaluations
-        self.behaviours = [row_behaviour(r) for r in res["behaviours"]]
+        if n == 0 or res["status"] == "goal":
+            self.behaviours = [row_behaviour(r) for r in res["behaviours"]]
 
         def mean(old: float | None, new: float) -> float:
             return new if n == 0 or old is None else (old * n + new) / (n + 1)
