@@ -117,7 +117,9 @@ def test_one_idiotypic_selection_step():
     net = network.Network(g, p)
     assert net.I[0] == [0.0] + [1.0] * 7 and net.I[1] == [1.0] + [0.0] * 7
     assert net.select_rl(0) == 0
-    m = net.select_idiotypic(0, np.random.default_rng(0))
+    m = net.match(0, np.random.default_rng(0))
+    net.update_concentrations(m.adjusted)
+    chosen = net.choose(m.adjusted, 0, np.random.default_rng(0))
     assert m.strength == pytest.approx([40, 38])
     assert m.winner == 0
     assert m.stimulation == pytest.approx([190, 235])
@@ -125,10 +127,7 @@ def test_one_idiotypic_selection_step():
     assert m.adjusted == pytest.approx([31.45, 37.175])
     assert net.c == pytest.approx([0.99855429, 1.00144571])
     assert sum(net.c) == pytest.approx(2.0)
-    assert m.chosen == 1
-    # the loop's fast path gives the same S'
-    net2 = network.Network(g, p)
-    assert net2.adjusted(0, np.random.default_rng(0)) == pytest.approx([31.45, 37.175])
+    assert chosen == 1
 
 
 def test_concentration_floor_then_rescale():
@@ -138,8 +137,8 @@ def test_concentration_floor_then_rescale():
     p = P0.replace("idiotypic", b=0.05, k3=0.01, c_min=0.5)
     net = network.Network(g, p)
     for _ in range(200):
-        net.update_concentrations(net.adjusted(0))
-    before, adj = list(net.c), net.adjusted(0)
+        net.update_concentrations(net.match(0).adjusted)
+    before, adj = list(net.c), net.match(0).adjusted
     net.update_concentrations(adj)
     mean = sum(adj) / 3
     raw = [max(0.5, c + 0.05 * (a - mean) * c - 0.01 * c) for c, a in zip(before, adj, strict=True)]

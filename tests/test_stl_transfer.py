@@ -81,12 +81,12 @@ def _net(over: dict | None = None) -> Network:
 
 def test_spec_selection_runs_the_zero_match_antibody_the_gate_does_not():
     spec = _net(SPEC)
-    adj = spec.adjusted(0)
+    adj = spec.match(0).adjusted
     assert adj == pytest.approx([8.5, 0.625])
     spec.update_concentrations(adj)
     assert spec.choose(adj, 0) == 0  # the spec: set 0, although it scores 0 for antigen 0
     gated = _net()
-    adj = gated.adjusted(0)
+    adj = gated.match(0).adjusted
     assert adj == pytest.approx([8.5, 0.625])  # S' itself is the spec's
     gated.update_concentrations(adj)
     assert gated.eligible(0) == [1]

@@ -14,7 +14,7 @@ sensor comparison block 7 needs and the episode's result); ``client/platforms/ep
     6       Determine antigen code *        antigens.antigen()
     7       Score previous behaviour        reinforcement.reward() (+ robot.ObstacleChange())
     8       Update P *                      Network.reinforce()
-    9       Select behaviour *              Network.match() / Network.select_rl()
+    9       Select behaviour *              Network.match(), .choose() / .select_rl()
     10      Update antibody concentrations *  Network.update_concentrations()
     11      Execute behaviour               behaviours.wheel_speeds() -> robot.Execute(L, R)
         UNTIL the episode ends (goal or time out) or max_cycles
@@ -208,7 +208,7 @@ def run(
                 after_reinforce(net, p_i, p_j, r, rng)
         current = prev[3] if prev is not None else -1
         if idiotypic:
-            adjusted = net.adjusted(j, rng)  # 9: S' from S, the winner's idiotope, c
+            adjusted = net.match(j, rng).adjusted  # 9: S' from S, the winner's idiotope, c
             net.update_concentrations(adjusted)  # 10
             i = net.choose(adjusted, j, rng, current)  # (9, the spec's step 5: argmax S' c)
         else:

@@ -15,7 +15,7 @@ all clipped to about 0, and a fixed order, or the idiotypic terms' tiny differen
 retry the same failed antibody for ever. With it (Farmer-style,
 zenstage's reconstruction; constants k1, k2, b, k3, c_min in defaults.toml):
 
-1. S_i = P_ij; the round-1 winner w = argmax_i S_i c_i;
+1. S_i = P_ij; the round-1 winner w = argmax_i S_i c_i (:meth:`Network.match`);
 2. stimulation st_i = sum_k P_ik I_wk (i's paratope recognises w's idiotope), suppression
    su_i = sum_k P_wk I_ik (w's paratope recognises i's idiotope);
 3. S'_i = S_i + (c_w / n) (k1 st_i - k2 su_i);
@@ -25,7 +25,7 @@ zenstage's reconstruction; constants k1, k2, b, k3, c_min in defaults.toml):
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -80,16 +80,14 @@ def idiotope(P: np.ndarray) -> np.ndarray:
     return idio
 
 
-@dataclass(frozen=True)
-class Match:
-    """Blocks 9-10 of one idiotypic cycle, kept for logs and tests."""
+class Match(NamedTuple):
+    """Steps 1-3 of one idiotypic cycle (block 9): what the choice is made from."""
 
     strength: list[float]  # S_i
     winner: int  # round-1 w
     stimulation: list[float]  # st_i
     suppression: list[float]  # su_i
     adjusted: list[float]  # S'_i
-    chosen: int  # argmax S'_i c_i after the concentration update
 
 
 class Network:
@@ -182,29 +180,18 @@ class Network:
         cur = current if self.keep else -1
         return argmax([row[j] for row in self.P], rng, self.tie, self.eligible(j), cur)
 
-    def match(
-        self, j: int, rng: np.random.Generator | None = None
-    ) -> tuple[list[float], int, list[float], list[float], list[float]]:
-        """Steps 1-3: S, the round-1 winner w, stimulation, suppression and S'."""
+    def match(self, j: int, rng: np.random.Generator | None = None) -> Match:
+        """Steps 1-3 for antigen j: S, the round-1 winner w (among the eligible antibodies),
+        stimulation st_i = link[w][i], suppression su_i = link[i][w] and S'."""
         c, link = self.c, self.link
         S = [row[j] for row in self.P]
         w = argmax([s * ci for s, ci in zip(S, c, strict=True)], rng, self.tie, self.eligible(j))
-        st = list(link[w])
+        st = link[w]
         su = [row[w] for row in link]
         f = c[w] / self.n
-        k1, k2 = self.k.k1, self.k.k2
-        adjusted = [s + f * (k1 * a - k2 * b) for s, a, b in zip(S, st, su, strict=True)]
-        return S, w, st, su, adjusted
-
-    def adjusted(self, j: int, rng: np.random.Generator | None = None) -> list[float]:
-        """Steps 1-3 without the intermediate lists: S' for antigen j (the loop's fast path)."""
-        c, link, P = self.c, self.link, self.P
-        S = [row[j] for row in P]
-        w = argmax([s * ci for s, ci in zip(S, c, strict=True)], rng, self.tie, self.eligible(j))
-        lw = link[w]
-        f = c[w] / self.n
         k1, k2 = f * self.k.k1, f * self.k.k2
-        return [S[i] + k1 * lw[i] - k2 * link[i][w] for i in range(self.n)]
+        adjusted = [S[i] + k1 * st[i] - k2 * su[i] for i in range(self.n)]
+        return Match(S, w, list(st), su, adjusted)
 
     # -- block 10 -------------------------------------------------------------------------
     def update_concentrations(self, adjusted: list[float]) -> None:
@@ -229,10 +216,3 @@ class Network:
         cur = current if self.keep else -1
         values = [a * ci for a, ci in zip(adjusted, self.c, strict=True)]
         return argmax(values, rng, self.tie, self.eligible(j), cur)
-
-    def select_idiotypic(self, j: int, rng: np.random.Generator | None = None) -> Match:
-        """Steps 1-5 for antigen j: the match, the concentration update and the choice."""
-        S, w, st, su, adjusted = self.match(j, rng)
-        self.update_concentrations(adjusted)
-        chosen = self.choose(adjusted, j, rng)
-        return Match(S, w, st, su, adjusted, chosen)

@@ -1,7 +1,8 @@
 """The STL controller's parameters: ``defaults.toml`` beside this file, overridable by a file.
 
 ``defaults.toml`` is the one source of every value (and says which are the paper's and which are
-chosen); the dataclasses here only name and type them. An override file uses the same sections
+chosen); the dataclasses here declare each key once, with its type and the check its value must
+pass (``key(...)``), and nothing else names them. An override file uses the same sections
 and keys and may give only some. An unknown section or key, a value of the wrong type or out of
 its range is a :class:`ParamsError` whose message names ``file:line`` and the key.
 """
@@ -13,7 +14,7 @@ import math
 import re
 import tomllib
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -24,105 +25,128 @@ class ParamsError(ValueError):
     """A bad parameter file: the message is one line naming file:line and the key."""
 
 
+def _nonneg(x: float) -> bool:
+    return x >= 0
+
+
+def _pos(x: float) -> bool:
+    return x > 0
+
+
+def _at_least_1(x: float) -> bool:
+    return x >= 1
+
+
+def key(what: str = "", test: Callable[[Any], bool] | None = None) -> Any:
+    """A parameter's declaration: what its value must be (for the error) and the test; keys
+    without a test take any value of their type. The value itself is defaults.toml's."""
+    return field(metadata={"check": (what, test)} if test is not None else {})
+
+
+NONNEG = ("a number >= 0", _nonneg)
+POSITIVE = ("a number > 0", _pos)
+LENGTH = ("a length > 0 (m)", _pos)
+
+
 @dataclass(frozen=True)
 class Fitness:
-    rho: float
+    rho: float = key(*NONNEG)
 
 
 @dataclass(frozen=True)
 class Behaviour:
-    speed_min: int
-    speed_max: int
+    speed_min: int = key("an integer > 0", _pos)
+    speed_max: int = key("an integer > 0", _pos)
 
 
 @dataclass(frozen=True)
 class Target:
-    centre_band: float
-    growth: float
+    centre_band: float = key("a fraction in (0, 1]", lambda x: 0 < x <= 1)
+    growth: float = key(*NONNEG)
 
 
 @dataclass(frozen=True)
 class Epuck:
-    obstacle_ir: float
-    collision_ir: float
-    nearer_margin_ir: float
-    stall_is_collision: bool
+    obstacle_ir: float = key(*POSITIVE)
+    collision_ir: float = key(*POSITIVE)
+    nearer_margin_ir: float = key(*NONNEG)
+    stall_is_collision: bool = key()
 
 
 @dataclass(frozen=True)
 class Pioneer:
-    obstacle_m: float
-    collision_m: float
-    nearer_margin_m: float
-    psi_rad: float
-    wheel_radius_m: float
-    epuck_wheel_radius_m: float
-    epuck_axle_m: float
-    zeta: float
-    hull_relative: bool
-    stall_is_collision: bool
-    kinematics: str
-    similarity_k: float
-    similarity_tau: float
+    obstacle_m: float = key(*LENGTH)
+    collision_m: float = key(*LENGTH)
+    nearer_margin_m: float = key("a length >= 0 (m)", _nonneg)
+    psi_rad: float = key("an angle > 0 (rad)", _pos)
+    wheel_radius_m: float = key(*LENGTH)
+    epuck_wheel_radius_m: float = key(*LENGTH)
+    epuck_axle_m: float = key(*LENGTH)
+    zeta: float = key(*POSITIVE)
+    hull_relative: bool = key()
+    stall_is_collision: bool = key()
+    kinematics: str = key('"paper" or "similar"', lambda x: x in ("paper", "similar"))
+    similarity_k: float = key(*POSITIVE)
+    similarity_tau: float = key(*POSITIVE)
 
 
 @dataclass(frozen=True)
 class Weblobs:
-    hue_min: int
-    hue_max: int
-    saturation_min: int
-    value_min: int
-    min_area_px: int
+    hue_min: int = key("an integer hue 0..179", lambda x: 0 <= x <= 179)
+    hue_max: int = key("an integer hue 0..179", lambda x: 0 <= x <= 179)
+    saturation_min: int = key("an integer 0..255", lambda x: 0 <= x <= 255)
+    value_min: int = key("an integer 0..255", lambda x: 0 <= x <= 255)
+    min_area_px: int = key("an integer >= 1", _at_least_1)
 
 
 @dataclass(frozen=True)
 class Reinforcement:
-    obstacle_cleared: float
-    obstacle_farther: float
-    obstacle_nearer: float
-    obstacle_unchanged: float
-    collision_began: float
-    target_kept: float
-    target_lost: float
-    target_found: float
-    stall: float
-    score_min: float
-    score_max: float
-    restore: float
+    obstacle_cleared: float = key()
+    obstacle_farther: float = key()
+    obstacle_nearer: float = key()
+    obstacle_unchanged: float = key()
+    collision_began: float = key()
+    target_kept: float = key()
+    target_lost: float = key()
+    target_found: float = key()
+    stall: float = key()
+    score_min: float = key()
+    score_max: float = key()
+    restore: float = key("a fraction in [0, 1]", lambda x: 0 <= x <= 1)
 
 
 @dataclass(frozen=True)
 class Idiotypic:
-    k1: float
-    k2: float
-    b: float
-    k3: float
-    c_min: float
+    k1: float = key(*NONNEG)
+    k2: float = key(*NONNEG)
+    b: float = key(*NONNEG)
+    k3: float = key("a number in [0, 1)", lambda x: 0 <= x < 1)
+    c_min: float = key(*POSITIVE)
 
 
 @dataclass(frozen=True)
 class Selection:
-    tie_tolerance: float
-    min_score: float
-    keep_current: bool
+    tie_tolerance: float = key(*NONNEG)
+    min_score: float = key("a score >= 0", _nonneg)
+    keep_current: bool = key()
 
 
 @dataclass(frozen=True)
 class Ltl:
     """The LTL phase's GA (tools/evolve.py): eq. (1)'s rho there, replacement, stopping."""
 
-    rho: float
-    initial_score: float
-    replace_below: float
-    unseen_penalty: float
-    elite: int
-    reevaluate_elite: bool
-    converge_runs: int
-    restart_generations: int
-    max_generations: int
-    time_limit_s: float
-    stuck_s: float
-    timeout_weight: float
+    rho: float = key(*NONNEG)
+    initial_score: float = key()
+    replace_below: float = key()
+    unseen_penalty: float = key("a number <= 0", lambda x: x <= 0)
+    elite: int = key("an integer >= 0", _nonneg)
+    reevaluate_elite: bool = key()
+    converge_runs: int = key("an integer >= 1", _at_least_1)
+    restart_generations: int = key("an integer >= 1", _at_least_1)
+    max_generations: int = key("an integer >= 1", _at_least_1)
+    time_limit_s: float = key("a time > 0 (s)", _pos)
+    stuck_s: float = key("a time >= 0 (s)", _nonneg)
+    timeout_weight: float = key(*NONNEG)
 
 
 @dataclass(frozen=True)
@@ -147,84 +171,19 @@ class Params:
         )
 
 
-_SECTION_TYPES = {
-    "fitness": Fitness,
-    "behaviour": Behaviour,
-    "target": Target,
-    "epuck": Epuck,
-    "pioneer": Pioneer,
-    "weblobs": Weblobs,
-    "reinforcement": Reinforcement,
-    "idiotypic": Idiotypic,
-    "selection": Selection,
-    "ltl": Ltl,
+#: section name -> its dataclass (from Params: the one list of sections)
+_SECTION_TYPES: dict[str, type] = {
+    f.name: globals()[f.type] if isinstance(f.type, str) else f.type
+    for f in dataclasses.fields(Params)
 }
 
 
-def _nonneg(x: float) -> bool:
-    return x >= 0
+def _check_of(section: str, name: str) -> tuple[str, Callable[[Any], bool]] | None:
+    for f in dataclasses.fields(_SECTION_TYPES[section]):
+        if f.name == name:
+            return f.metadata.get("check")
+    return None
 
-
-def _pos(x: float) -> bool:
-    return x > 0
-
-
-def _percent_band(x: float) -> bool:
-    return 0 < x <= 1
-
-
-def _hue(x: float) -> bool:
-    return 0 <= x <= 179
-
-
-def _byte(x: float) -> bool:
-    return 0 <= x <= 255
-
-
-#: Range checks per key (what the value must be, and the test); keys not named are any number.
-_CHECKS: dict[str, tuple[str, Callable[[float], bool]]] = {
-    "fitness.rho": ("a number >= 0", _nonneg),
-    "behaviour.speed_min": ("an integer > 0", _pos),
-    "behaviour.speed_max": ("an integer > 0", _pos),
-    "target.centre_band": ("a fraction in (0, 1]", _percent_band),
-    "target.growth": ("a number >= 0", _nonneg),
-    "epuck.obstacle_ir": ("a number > 0", _pos),
-    "epuck.collision_ir": ("a number > 0", _pos),
-    "epuck.nearer_margin_ir": ("a number >= 0", _nonneg),
-    "pioneer.obstacle_m": ("a length > 0 (m)", _pos),
-    "pioneer.collision_m": ("a length > 0 (m)", _pos),
-    "pioneer.nearer_margin_m": ("a length >= 0 (m)", _nonneg),
-    "pioneer.psi_rad": ("an angle > 0 (rad)", _pos),
-    "pioneer.wheel_radius_m": ("a length > 0 (m)", _pos),
-    "pioneer.epuck_wheel_radius_m": ("a length > 0 (m)", _pos),
-    "pioneer.epuck_axle_m": ("a length > 0 (m)", _pos),
-    "pioneer.zeta": ("a number > 0", _pos),
-    "pioneer.kinematics": ('"paper" or "similar"', lambda x: x in ("paper", "similar")),
-    "pioneer.similarity_k": ("a number > 0", _pos),
-    "pioneer.similarity_tau": ("a number > 0", _pos),
-    "weblobs.hue_min": ("an integer hue 0..179", _hue),
-    "weblobs.hue_max": ("an integer hue 0..179", _hue),
-    "weblobs.saturation_min": ("an integer 0..255", _byte),
-    "weblobs.value_min": ("an integer 0..255", _byte),
-    "weblobs.min_area_px": ("an integer >= 1", lambda x: x >= 1),
-    "idiotypic.k1": ("a number >= 0", _nonneg),
-    "idiotypic.k2": ("a number >= 0", _nonneg),
-    "idiotypic.b": ("a number >= 0", _nonneg),
-    "idiotypic.k3": ("a number in [0, 1)", lambda x: 0 <= x < 1),
-    "idiotypic.c_min": ("a number > 0", _pos),
-    "selection.tie_tolerance": ("a number >= 0", _nonneg),
-    "selection.min_score": ("a score >= 0", _nonneg),
-    "reinforcement.restore": ("a fraction in [0, 1]", lambda x: 0 <= x <= 1),
-    "ltl.rho": ("a number >= 0", _nonneg),
-    "ltl.unseen_penalty": ("a number <= 0", lambda x: x <= 0),
-    "ltl.elite": ("an integer >= 0", _nonneg),
-    "ltl.converge_runs": ("an integer >= 1", lambda x: x >= 1),
-    "ltl.restart_generations": ("an integer >= 1", lambda x: x >= 1),
-    "ltl.max_generations": ("an integer >= 1", lambda x: x >= 1),
-    "ltl.time_limit_s": ("a time > 0 (s)", _pos),
-    "ltl.stuck_s": ("a time >= 0 (s)", _nonneg),
-    "ltl.timeout_weight": ("a number >= 0", _nonneg),
-}
 
 #: Relations between keys: (message, test, the key the error points at).
 _RELATIONS: list[tuple[str, Callable[[dict[str, dict[str, Any]]], bool], str]] = [
@@ -354,7 +313,7 @@ def _overlay(
                 )
             want = _TYPES.get(fields[key], float)
             v = _typed(value, want, name, kwhere)
-            check = _CHECKS.get(name)
+            check = _check_of(section, key)
             if check is not None and not check[1](v):
                 raise ParamsError(f"{kwhere}: {name} must be {check[0]}, got {value!r}")
             values[section][key] = v
