@@ -54,6 +54,8 @@ class Value:
 
     value: float | str
     loc: Loc
+    #: The token as written; Stage's ``ReadString`` returns it for an unquoted number.
+    text: str = ""
 
     @property
     def is_number(self) -> bool:
@@ -159,10 +161,8 @@ class Entity:
         v = self._scalar(name)
         if v is None:
             return default
-        if v.is_number:
-            raise WorldFileError(
-                v.loc, f"expected a \"quoted string\" for '{name}', got {v.value:g}"
-            )
+        if v.is_number:  # Stage reads the token's text: ``name 1`` names the model "1"
+            return v.text or f"{v.value:g}"
         return str(v.value)
 
     def read_tuple(self, name: str, fmt: str, default: tuple) -> tuple:

@@ -214,7 +214,7 @@ class _Parser:
     def _value(self, toks, i, name: Token) -> tuple[list[Value], bool, int]:
         t = toks[i]
         if t.kind == "number":
-            return [Value(float(t.text), t.loc)], False, i + 1
+            return [Value(float(t.text), t.loc, t.text)], False, i + 1
         if t.kind == "string":
             return [Value(t.text, t.loc)], False, i + 1
         if t.kind == "[":
@@ -230,7 +230,7 @@ class _Parser:
                         self._expected(f"']' to close tuple '{name.text}' opened at {t.loc}", u),
                     )
                 if u.kind == "number":
-                    vals.append(Value(float(u.text), u.loc))
+                    vals.append(Value(float(u.text), u.loc, u.text))
                 elif u.kind == "string":
                     vals.append(Value(u.text, u.loc))
                 else:

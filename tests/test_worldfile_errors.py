@@ -101,7 +101,6 @@ GOLDEN = [
     ),
     ("unknown_colour.world", '{path}:2:8: unknown colour "bluish" (expected an X11 name)'),
     ("string_for_number.world", "{path}:2:14: expected a number for 'size', got \"a\""),
-    ("number_for_string.world", "{path}:2:13: expected a \"quoted string\" for 'name', got 5"),
     ("negative_size.world", "{path}:2:8: size must be positive in x and y"),
     ("zero_size.world", "{path}:2:8: size must be positive in x and y"),
     ("bad_drive.world", '{path}:2:11: drive must be "diff", "omni" or "car", got "tank"'),
@@ -324,7 +323,7 @@ def test_simple_world_has_no_warnings() -> None:
 
 # -- fuzz -------------------------------------------------------------------------------------
 FUZZ_SEED = 1234
-FUZZ_COUNT = 300
+FUZZ_COUNT = 1000
 FUZZ_CLI_COUNT = 20
 FUZZ_ALPHABET = '()[]"#{}@ \n0123456789abcdefghijklmnopqrstuvwxyz'
 
