@@ -67,7 +67,7 @@ def test_without_stagepath_the_missing_include_is_one_line(monkeypatch) -> None:
     with pytest.raises(WorldFileError) as e:
         world.load(str(ROOMBA), 0)
     msg = str(e.value)
-    assert msg.startswith(f"{ROOMBA}:6:9: cannot open include file \"map.inc\" (looked for ")
+    assert msg.startswith(f'{ROOMBA}:6:9: cannot open include file "map.inc" (looked for ')
     assert "\n" not in msg
 
 
