@@ -303,6 +303,18 @@ class WorldFile:
         for rc in raw.children:
             self.world.children.append(self._instantiate(rc, self.world))
 
+    def sources(self) -> list[str]:
+        """Every file the world is made of: itself, its includes, then its bitmaps (found
+        ones), in reading order; what a content hash of "this world" must cover."""
+        out = list(self.files)
+        for e in self.world.walk():
+            p = e.props.get("bitmap")
+            if p is not None and p.values and not p.values[0].is_number:
+                found = find_file(str(p.values[0].value), p.loc.path)
+                if found is not None and found not in out:
+                    out.append(found)
+        return out
+
     # -- warnings ------------------------------------------------------------------------
     def warn(self, loc: Loc, message: str) -> None:
         key = (loc, message)

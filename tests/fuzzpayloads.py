@@ -9,7 +9,7 @@ import math
 import random
 
 import msgpack
-from zenstage import wire
+from zenstage.proxies import wire
 
 
 def _bad_values(rng: random.Random) -> list:

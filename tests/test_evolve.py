@@ -209,6 +209,51 @@ def test_interrupted_evolution_resumes_to_the_same_file(tmp_path, short_params):
     assert strip(cut) == strip(whole)
 
 
+def test_a_finished_evolution_is_done_unless_forced(tmp_path, short_params):
+    out = tmp_path / "g.txt"
+    assert _evolve(out, short_params, "--workers", "1").returncode == 0
+    first = out.read_text()
+    assert "# fingerprint: {" in first
+    again = _evolve(out, short_params, "--workers", "1", timeout=60)
+    assert again.returncode == 0 and again.stderr.count("\n") == 1, again.stderr
+    assert f"{out} is done" in again.stderr and "--force" in again.stderr
+    assert out.read_text() == first and not (tmp_path / "g.txt.checkpoint").exists()
+    # another seed into the same file: refused, naming the difference
+    other = run_cli("evolve", *SMALL[:-2], "--seed", "4", "--params", short_params, "--out",
+                    str(out), timeout=60)  # fmt: skip
+    assert other.returncode == 2 and other.stderr.count("\n") == 1, other.stderr
+    assert "holds another evolution (seed 3 (now 4))" in other.stderr
+    # a file that is not an evolution's is not overwritten either
+    foreign = tmp_path / "notes.txt"
+    foreign.write_text("my notes\n")
+    r = _evolve(foreign, short_params, timeout=60)
+    assert r.returncode == 2 and "is not a finished zenstage evolution" in r.stderr
+    assert foreign.read_text() == "my notes\n"
+    # --force evolves again, to the same result
+    forced = _evolve(out, short_params, "--workers", "1", "--force")
+    assert forced.returncode == 0 and "evolve: population 0" in forced.stdout
+    assert out.read_text() == first
+
+
+def test_ctrl_c_before_the_first_generation_is_one_line(tmp_path, short_params):
+    out = tmp_path / "g.txt"
+    cmd = [*ZENSTAGE, "evolve", *SMALL, "--params", short_params, "--out", str(out)]
+    proc = subprocess.Popen(
+        [*cmd, "--workers", "2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    time.sleep(1.5)  # past start-up, before the first generation's checkpoint
+    assert not (tmp_path / "g.txt.checkpoint").exists()
+    os.kill(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == common.EXIT_INTERRUPTED, err
+    assert "Traceback" not in err
+    line = err.strip().splitlines()[-1]
+    assert line == (
+        "zenstage evolve: interrupted before the first checkpoint; the same command starts again"
+    )
+    assert not out.exists()
+
+
 def test_a_checkpoint_of_another_evolution_is_refused_in_one_line(tmp_path, short_params):
     out = tmp_path / "g.txt"
     ckpt = tmp_path / "g.txt.checkpoint"

@@ -53,10 +53,16 @@ def test_tiny_experiment_writes_every_output(tmp_path):
     assert "experiment: s1: idiotypic t" in r.stdout
 
 
+#: Runs long enough (simulated 120 s, some seconds of wall time) to be cut in the middle.
+RESUME = ["--runs", "2", "--limit", "120", "--seed", "5"]
+#: Generous: the issue's bound is 2 s; this only catches a hang (measured figures: README).
+SIGINT_BOUND_S = 6.0
+
+
 def test_interrupted_experiment_resumes_without_repeating_a_run(tmp_path):
     out = tmp_path / "res"
-    cmd = [*ZENSTAGE, "experiment", "--worlds", "s1", *TINY, "--genome", PIONEER]
-    cmd += ["--out", str(out), "--workers", "1"]
+    cmd = [*ZENSTAGE, "experiment", "--worlds", "s1", *RESUME, "--genome", PIONEER]
+    cmd += ["--out", str(out), "--workers", "2"]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     runs = out / "runs.jsonl"
     deadline = time.monotonic() + 120
@@ -64,10 +70,14 @@ def test_interrupted_experiment_resumes_without_repeating_a_run(tmp_path):
         if runs.exists() and runs.read_text().count("\n") >= 1:
             break
         time.sleep(0.05)
+    t0 = time.monotonic()
     os.kill(proc.pid, signal.SIGINT)
     _, err = proc.communicate(timeout=60)
+    took = time.monotonic() - t0
+    print(f"SIGINT to exit: {took:.2f} s")
     assert proc.returncode == experiment.EXIT_INTERRUPTED, err
     assert "interrupted" in err and "Traceback" not in err
+    assert took < SIGINT_BOUND_S
     first = _records(out)
     assert 1 <= len(first) < 4
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
@@ -76,10 +86,61 @@ def test_interrupted_experiment_resumes_without_repeating_a_run(tmp_path):
     recs = _records(out)
     assert len(recs) == 4 and recs[: len(first)] == first
     assert len({(x["mode"], x["run"]) for x in recs}) == 4  # none repeated
+    fp = recs[0]["fingerprint"]
+    assert set(fp) == {"world", "genome", "params", "limit", "mode", "platform", "seed", "version"}
     # once complete, the same command runs nothing and rewrites the report
     again = run_cli(*cmd[3:], timeout=120)
     assert again.returncode == 0 and "4 of 4 runs already in" in again.stderr
     assert len(_records(out)) == 4
+    _same_content_by_another_path_is_the_same_run(tmp_path, cmd)
+    _anything_else_that_differs_is_refused(tmp_path, cmd)
+    assert len(_records(out)) == 4
+
+
+def _with(cmd: list[str], option: str, value: str) -> list[str]:
+    """``cmd`` (after ``zenstage``) with ``option``'s value replaced, or the option added."""
+    args = list(cmd[len(ZENSTAGE) :])
+    if option in args:
+        args[args.index(option) + 1] = value
+    else:
+        args += [option, value]
+    return args
+
+
+def _same_content_by_another_path_is_the_same_run(tmp_path: Path, cmd: list[str]) -> None:
+    genome = tmp_path / "elsewhere" / "copy.genome"
+    genome.parent.mkdir()
+    genome.write_bytes(Path(PIONEER).read_bytes())
+    r = run_cli(*_with(cmd, "--genome", str(genome)), timeout=120)
+    assert r.returncode == 0 and "4 of 4 runs already in" in r.stderr, r.stderr
+    wdir = tmp_path / "w"
+    wdir.mkdir()
+    for name in ("s1.world", "pioneer.inc", "map.inc"):
+        (wdir / name).write_bytes((ROOT / "worlds" / name).read_bytes())
+    r = run_cli(*_with(cmd, "--worlds", str(wdir / "s1.world")), timeout=120)
+    assert r.returncode == 0 and "4 of 4 runs already in" in r.stderr, r.stderr
+
+
+def _anything_else_that_differs_is_refused(tmp_path: Path, cmd: list[str]) -> None:
+    genome = tmp_path / "changed.genome"
+    text = Path(PIONEER).read_text()
+    genome.write_text(text.replace("7 5 300 0 50 2 0 0 45\n", "7 5 300 0 50 2 0 0 44\n"))
+    assert genome.read_text() != text
+    params = tmp_path / "p.toml"
+    params.write_text("[pioneer]\nsimilarity_tau = 9.5\n")
+    inc = tmp_path / "w" / "pioneer.inc"
+    inc.write_text(inc.read_text() + "\n# a changed include\n")
+    cases = [
+        (_with(cmd, "--limit", "100"), "another --limit: 120.0 there, 100.0 now"),
+        (_with(cmd, "--genome", str(genome)), "another genome content"),
+        (_with(cmd, "--params", str(params)), "another parameters"),
+        (_with(cmd, "--worlds", str(tmp_path / "w" / "s1.world")), "another world content"),
+    ]
+    for args, message in cases:
+        r = run_cli(*args, timeout=120)
+        assert r.returncode == 2, (args, r.stderr)
+        assert r.stderr.count("\n") == 1 and message in r.stderr, (args, r.stderr)
+        assert "use a new --out" in r.stderr and "Traceback" not in r.stderr
 
 
 def test_epuck_protocol_in_the_training_world(tmp_path):
@@ -100,7 +161,7 @@ def test_results_of_another_experiment_are_refused(tmp_path):
     rec = {"world": "s1", "platform": "pioneer", "mode": "idiotypic", "run": 0, "seed": 1}
     (out / "runs.jsonl").write_text(json.dumps({**rec, "genome": PIONEER}) + "\n")
     r = run_cli("experiment", "--worlds", "s1", *TINY, "--genome", PIONEER, "--out", str(out))
-    assert r.returncode == 2 and "use another --out" in r.stderr
+    assert r.returncode == 2 and "has no fingerprint" in r.stderr and "use a new --out" in r.stderr
     assert r.stderr.count("\n") == 1
 
 

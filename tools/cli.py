@@ -353,6 +353,11 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--mutation", type=float, default=0.05, help="per-attribute mutation rate")
     e.add_argument("--seed", type=int, default=0, help="seed of every random choice")
     e.add_argument("--out", default="epuck-evolved.txt", help="the genetic sequence file")
+    e.add_argument(
+        "--force",
+        action="store_true",
+        help="evolve again even if --out holds this evolution's finished result, or another's",
+    )
     _add_run_options(e)
     e.set_defaults(func=cmd_evolve)
 

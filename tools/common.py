@@ -7,7 +7,10 @@ uses, and the user-error type whose message is the one line a command prints.
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import hashlib
+import json
 from importlib import metadata
 from pathlib import Path
 
@@ -56,3 +59,24 @@ def file_digest(*paths: str | Path) -> str:
         h.update(Path(p).read_bytes())
         h.update(b"\0")
     return h.hexdigest()[:16]
+
+
+@functools.cache
+def world_digest(file: str) -> str:
+    """Content hash of a world: the file, its includes and bitmaps (by any path to them)."""
+    from ..server import worldfile
+
+    try:
+        return file_digest(*worldfile.load(file).sources())
+    except worldfile.WorldFileError as e:
+        raise UserError(str(e)) from None
+
+
+@functools.cache
+def params_digest(params: str | None, skip: tuple[str, ...] = ()) -> str:
+    """Content hash of the parameters in effect (defaults.toml with ``params`` over it),
+    leaving out the sections in ``skip`` (those a phase never reads)."""
+    from ..client.stl import params as params_mod
+
+    d = {k: v for k, v in dataclasses.asdict(params_mod.load(params)).items() if k not in skip}
+    return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]

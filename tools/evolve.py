@@ -41,6 +41,7 @@ result does not depend on the number of workers or the order in which evaluation
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import shlex
 import sys
@@ -55,7 +56,15 @@ from ..client.stl import genome as genome_mod
 from ..client.stl import params as params_mod
 from ..client.stl.genome import BehaviourSet
 from .checkpoint import checkpoint_path, load_checkpoint, save_checkpoint
-from .common import EXIT_INTERRUPTED, EXIT_USER_ERROR, UserError, resolve_world, version
+from .common import (
+    EXIT_INTERRUPTED,
+    EXIT_USER_ERROR,
+    UserError,
+    params_digest,
+    resolve_world,
+    version,
+    world_digest,
+)
 from .evaluation import evaluate, make_task
 from .executors import Executor, make_executor
 from .ga import (
@@ -160,11 +169,64 @@ def command_line(s: Settings, out: Path) -> str:
     return shlex.join(args)
 
 
+#: Parameter sections the LTL phase never reads: they do not change an evolution's result.
+LTL_UNREAD = ("pioneer", "idiotypic")
+FINGERPRINT_TAG = "fingerprint: "
+
+
+def fingerprint(s: Settings) -> dict:
+    """What determines an evolution's result, by content (the same world by another path is
+    the same evolution): the file header keeps it, so a rerun knows it is done."""
+    return {
+        "worlds": [world_digest(w) for w in s.worlds],
+        "populations": s.populations,
+        "size": s.size,
+        "mutation": s.mutation,
+        "seed": s.seed,
+        "params": params_digest(s.params, LTL_UNREAD),
+        "version": version(),
+    }
+
+
+def read_fingerprint(path: Path) -> dict | None:
+    """The fingerprint in a genome file's header, or None (no such line, not ours)."""
+    try:
+        with open(path, encoding="utf-8") as fh:
+            for line in fh:
+                if not line.startswith("#"):
+                    break
+                text = line[1:].strip()
+                if text.startswith(FINGERPRINT_TAG):
+                    return json.loads(text[len(FINGERPRINT_TAG) :])
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        return None
+    return None
+
+
+def check_output(out: Path, fp: dict) -> bool:
+    """True if ``out`` already holds this evolution's result; an error if it holds another's."""
+    if not out.exists():
+        return False
+    old = read_fingerprint(out)
+    if old is None:
+        raise EvolveError(
+            f"--out {out} exists and is not a finished zenstage evolution; --force overwrites it"
+        )
+    diff = [f"{k} {old.get(k)!r} (now {v!r})" for k, v in fp.items() if old.get(k) != v]
+    if diff:
+        raise EvolveError(
+            f"--out {out} holds another evolution ({', '.join(diff)}); --force overwrites it, "
+            "or choose another --out"
+        )
+    return True
+
+
 def header(s: Settings, out: Path, res: Result, p: params_mod.Params) -> str:
     lines = [
         "zenstage genetic sequence file: the LTL phase's evolved e-puck behaviours",
         f"command: {command_line(s, out)}",
         f"zenstage {version()}",
+        FINGERPRINT_TAG + json.dumps(fingerprint(s), sort_keys=True),
         f"{s.populations} populations x {s.size} robots, mutation {s.mutation}, rho "
         f"{p.ltl.rho} (eq. (1)); one set per population: its fittest robot",
     ]
@@ -297,6 +359,21 @@ def _check_world(world: str) -> None:
 def main(args: argparse.Namespace) -> int:
     """The ``zenstage evolve`` entry (arguments from tools/cli.py)."""
     try:
+        return _main(args)
+    except KeyboardInterrupt:  # before the first generation (later ones are caught inside)
+        ckpt = checkpoint_path(Path(args.out))
+        print(_interrupted(ckpt), file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+def _interrupted(ckpt: Path) -> str:
+    if ckpt.exists():
+        return f"zenstage evolve: interrupted; the same command resumes from {ckpt}"
+    return "zenstage evolve: interrupted before the first checkpoint; the same command starts again"
+
+
+def _main(args: argparse.Namespace) -> int:
+    try:
         s = settings_from(args)
         p = params_mod.load(s.params)
         for world in s.worlds:
@@ -306,6 +383,13 @@ def main(args: argparse.Namespace) -> int:
             raise EvolveError(f"--out {out}: no such directory {out.parent}")
         ckpt = checkpoint_path(out)
         resumed = load_checkpoint(ckpt, s) is not None  # refuse another evolution's now
+        if not resumed and not getattr(args, "force", False) and check_output(out, fingerprint(s)):
+            print(
+                f"zenstage evolve: {out} is done (this evolution's result); --force evolves "
+                "it again",
+                file=sys.stderr,
+            )
+            return 0
         executor = make_executor(args.workers, args.scheduler)
     except (UserError, params_mod.ParamsError) as e:
         print(f"zenstage evolve: {e}", file=sys.stderr)
@@ -320,11 +404,9 @@ def main(args: argparse.Namespace) -> int:
         print(f"zenstage evolve: {e}", file=sys.stderr)
         return EXIT_USER_ERROR
     except KeyboardInterrupt:
+        executor.interrupt()
         bar.close()
-        print(
-            f"zenstage evolve: interrupted; the same command resumes from {ckpt}",
-            file=sys.stderr,
-        )
+        print(_interrupted(ckpt), file=sys.stderr)
         return EXIT_INTERRUPTED
     finally:
         executor.close()

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import os
+import signal
 from collections.abc import Callable, Iterator
 
 from .common import UserError
@@ -21,6 +22,46 @@ class Executor:
     def close(self) -> None:
         pass
 
+    def interrupt(self) -> None:
+        """Stop every task now (after Ctrl-C); ``close`` then returns at once."""
+
+
+#: Linux's prctl option that signals a process when its parent dies.
+PR_SET_PDEATHSIG = 1
+
+
+def _worker_init(parent: int) -> None:
+    """A worker leaves Ctrl-C to its parent, which stops it with SIGTERM: that unwinds the
+    task in hand (closing its client) and the worker's finalizers (stopping its server). A
+    worker whose parent dies (even by SIGKILL) gets the same SIGTERM, so none is orphaned."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _exit_on_term)
+    try:
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+    except (OSError, AttributeError):  # pragma: no cover - not Linux
+        pass
+    if os.getppid() != parent:  # the parent died before prctl took hold
+        raise SystemExit(0)
+
+
+#: Set in a worker once it is told to stop: the tasks already queued to it are refused.
+_STOPPING = False
+
+
+def _exit_on_term(signum, frame) -> None:
+    global _STOPPING
+    _STOPPING = True
+    raise SystemExit(128 + signum)
+
+
+def _task(fn: Callable[[dict], dict], task: dict) -> dict:
+    """Run one task in a worker, unless the worker is stopping."""
+    if _STOPPING:
+        raise SystemExit(128 + signal.SIGTERM)
+    return fn(task)
+
 
 class LocalExecutor(Executor):
     """A pool of spawned local processes (spawn: safe beside threads such as Zenoh's)."""
@@ -30,12 +71,17 @@ class LocalExecutor(Executor):
         import multiprocessing as mp
 
         self.workers = workers
-        self.pool = cf.ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"))
+        self.pool = cf.ProcessPoolExecutor(
+            workers,
+            mp_context=mp.get_context("spawn"),
+            initializer=_worker_init,
+            initargs=(os.getpid(),),
+        )
 
     def imap(self, fn, tasks):
         import concurrent.futures as cf
 
-        futures = [self.pool.submit(fn, t) for t in tasks]
+        futures = [self.pool.submit(_task, fn, t) for t in tasks]
         try:
             for f in cf.as_completed(futures):
                 yield f.result()
@@ -45,6 +91,11 @@ class LocalExecutor(Executor):
 
     def close(self) -> None:
         self.pool.shutdown(wait=True, cancel_futures=True)
+
+    def interrupt(self) -> None:
+        for proc in list((self.pool._processes or {}).values()):
+            if proc.is_alive():
+                proc.terminate()  # SIGTERM: see _worker_init
 
 
 class DaskExecutor(Executor):

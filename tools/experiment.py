@@ -12,8 +12,13 @@ start are re-placed on reset, both modes meet the same layout (paired data). A r
 reached the goal by the limit (the world's quit_time, 900 s, or ``--limit``) fails.
 
 ``OUT/runs.jsonl`` gets one line per run as it ends (flushed and fsynced); the same command
-after an interruption runs only what is missing. At the end ``tools/report.py`` writes
-``table2.md``/``.csv`` (ours beside the paper's), ``trails-<world>.png`` and ``boxplots.png``.
+after an interruption runs only what is missing. Each record keeps the run's fingerprint: content
+hashes of the world (with its includes and bitmaps), the genome and the parameters, and the
+limit, mode, platform, seed and zenstage version. A record whose fingerprint differs from the
+command's is refused, naming what differs (the same content by another path is the same run).
+
+At the end ``tools/report.py`` writes ``table2.md``/``.csv`` (ours beside the paper's),
+``trails-<world>.png`` and ``boxplots.png``.
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ from __future__ import annotations
 import argparse
 import atexit
 import contextlib
+import dataclasses
 import json
 import multiprocessing.util
 import os
@@ -36,7 +42,17 @@ from ..client.stl import params as params_mod
 from ..client.stl.loop import PoseTrail
 from ..client.stl.network import IDIOTYPIC, RL
 from . import analyze, report, stats
-from .common import EXIT_INTERRUPTED, EXIT_USER_ERROR, GENOME, ROOT, UserError
+from .common import (
+    EXIT_INTERRUPTED,
+    EXIT_USER_ERROR,
+    GENOME,
+    ROOT,
+    UserError,
+    file_digest,
+    params_digest,
+    version,
+    world_digest,
+)
 from .common import resolve_world as find_world
 from .executors import Executor, make_executor
 
@@ -63,10 +79,35 @@ class Job:
     genome: str
     limit: float | None
     params: str | None
+    fingerprint: dict = dataclasses.field(default_factory=dict, compare=False)
 
     @property
     def key(self) -> tuple[str, str, str, int]:
         return (self.world, self.platform, self.mode, self.run)
+
+
+def fingerprint(world_file: str, genome: str, params: str | None, **run) -> dict:
+    """What determines a run; two runs with equal fingerprints are the same run."""
+    return {
+        "world": world_digest(world_path(world_file)),
+        "genome": file_digest(genome),
+        "params": params_digest(params),
+        **run,
+        "version": version(),
+    }
+
+
+#: How a fingerprint field is named in a refusal.
+FINGERPRINT_WHAT = {
+    "world": "world content (the file, its includes or bitmaps)",
+    "genome": "genome content",
+    "params": "parameters (--params or defaults.toml)",
+    "limit": "--limit",
+    "mode": "mode",
+    "platform": "--platform",
+    "seed": "seed (--seed)",
+    "version": "zenstage version",
+}
 
 
 def pair_seed(seed: int, world: str, run: int) -> int:
@@ -106,9 +147,27 @@ def jobs_for(args: argparse.Namespace) -> list[Job]:
         for k in range(args.runs):
             s = pair_seed(args.seed, short, k)
             for mode in MODES:
+                fp = fingerprint(
+                    path,
+                    args.genome,
+                    args.params,
+                    limit=args.limit,
+                    mode=mode,
+                    platform=args.platform,
+                    seed=s,
+                )
                 jobs.append(
                     Job(
-                        short, path, args.platform, mode, k, s, args.genome, args.limit, args.params
+                        short,
+                        path,
+                        args.platform,
+                        mode,
+                        k,
+                        s,
+                        args.genome,
+                        args.limit,
+                        args.params,
+                        fp,
                     )
                 )
     return jobs
@@ -275,6 +334,7 @@ def run_job(job: dict) -> dict:
         "wall_s": round(time.perf_counter() - t0, 3),
         "progress": route_progress(job["world_file"], job["seed"], path.poses, goal),
         "diag": diag.summary(goal),
+        "fingerprint": job.get("fingerprint", {}),
         "path": path.poses,
     }
 
@@ -303,7 +363,7 @@ def _key(rec: dict) -> tuple[str, str, str, int]:
 
 
 def missing(jobs: list[Job], done: list[dict], runs_path: Path) -> list[Job]:
-    """The jobs not yet in ``done``; a record of another experiment is an error."""
+    """The jobs not yet in ``done``; a record made differently is an error naming the difference."""
     have = {_key(r): r for r in done}
     todo = []
     for j in jobs:
@@ -311,11 +371,18 @@ def missing(jobs: list[Job], done: list[dict], runs_path: Path) -> list[Job]:
         if rec is None:
             todo.append(j)
             continue
-        if int(rec["seed"]) != j.seed or rec.get("genome") != j.genome:
+        old = rec.get("fingerprint")
+        where = f"{runs_path}: run {j.world} {j.mode} #{j.run}"
+        if not old:
             raise ExperimentError(
-                f"{runs_path}: run {j.world} {j.mode} {j.run} was made with seed {rec['seed']} "
-                f"and genome {rec.get('genome')}, not {j.seed} and {j.genome}; use another --out"
+                f"{where} has no fingerprint (an earlier zenstage made it); use a new --out"
             )
+        for field, what in FINGERPRINT_WHAT.items():
+            if old.get(field) != j.fingerprint.get(field):
+                raise ExperimentError(
+                    f"{where} was made with another {what}: {old.get(field)} there, "
+                    f"{j.fingerprint.get(field)} now; use a new --out to keep both"
+                )
     return todo
 
 
@@ -390,6 +457,7 @@ def main(args: argparse.Namespace) -> int:
     try:
         run_all(todo, executor, runs_path, progress)
     except KeyboardInterrupt:
+        executor.interrupt()
         bar.close()
         print(
             f"zenstage experiment: interrupted; {runs_path} keeps every finished run and the "
