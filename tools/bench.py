@@ -44,6 +44,12 @@ def _run_loop(steps: int) -> dict:
     return bench_loop(steps)
 
 
+def _run_soak(steps: int) -> dict:
+    from .loopbench import soak
+
+    return soak(10, steps or 100_000)
+
+
 def _run_stl(steps: int) -> dict:
     from ..client.stl.bench import bench_stl
 
@@ -79,6 +85,7 @@ BENCHMARKS = {
     "step": (_run_step, _print_step),
     "sensors": (_run_sensors, _print_sensors),
     "loop": (_run_loop, _print_fields),
+    "soak": (_run_soak, _print_fields),
     "stl": (_run_stl, _print_fields),
     "evolve": (_run_evolve, _print_fields),
     "experiment": (_run_experiment, _print_fields),

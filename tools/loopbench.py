@@ -151,6 +151,57 @@ def many_clients(path: str, n: int, steps: int) -> dict:
     }
 
 
+#: how often the soak samples the server's resident memory (s)
+SOAK_SAMPLE_S = 2.0
+#: the soak's first samples are warm-up (Zenoh buffers, the JIT, caches): its baseline is the
+#: median RSS over this fraction of the run
+SOAK_WARMUP_FRACTION = 0.1
+
+
+def soak(n: int = 10, steps: int = 100_000) -> dict:
+    """``n`` lockstep client processes on ``n`` robots for ``steps`` steps: is memory flat?
+
+    The server's RSS is sampled every ``SOAK_SAMPLE_S``; growth is the last sample over the
+    median of the warm-up samples (the first ``SOAK_WARMUP_FRACTION`` of the run).
+    """
+    import statistics
+
+    with tempfile.TemporaryDirectory() as d:
+        path = os.path.join(d, "soak.world")
+        Path(path).write_text(arena_world_text(n, seed=n, size=20.0))
+        with procs.server(path) as (ep, proc):
+            kids = [
+                subprocess.Popen([sys.executable, "-c", CLIENT, ep, f"r{i}", str(steps)])
+                for i in range(n)
+            ]
+            samples: list[tuple[float, float]] = []
+            t0 = time.perf_counter()
+            while any(k.poll() is None for k in kids):
+                samples.append((time.perf_counter() - t0, _rss_mb(proc.pid)))
+                time.sleep(SOAK_SAMPLE_S)
+            wall = time.perf_counter() - t0
+            samples.append((wall, _rss_mb(proc.pid)))
+            failed = [k.returncode for k in kids if k.returncode != 0]
+    warm = [r for t, r in samples if t <= SOAK_WARMUP_FRACTION * wall] or [samples[0][1]]
+    base = statistics.median(warm)
+    peak = max(r for _, r in samples)
+    return {
+        "benchmark": "soak",
+        "clients": n,
+        "steps": steps,
+        "clients_failed": len(failed),
+        "wall_s": round(wall, 1),
+        "steps_per_s": round(steps / wall, 1),
+        "rss_warm_mb": round(base, 1),
+        "rss_end_mb": round(samples[-2][1] if len(samples) > 1 else samples[-1][1], 1),
+        "rss_peak_mb": round(peak, 1),
+        "growth_end_vs_warm": round(samples[-2][1] / base if len(samples) > 1 else 1.0, 3),
+        "growth_peak_vs_warm": round(peak / base, 3),
+        "samples": len(samples),
+        "target": {"growth_max": 1.10, "met": peak / base <= 1.10},
+    }
+
+
 def s1_episode(limit_steps: int = 9000) -> dict:
     """One 900 s S1 episode (or until the goal) with the Pioneer's sonar and blobfinder."""
     with procs.server(str(WORLDS / "s1.world")) as (ep, _p):

@@ -1,0 +1,87 @@
+"""The compiled caster gives the numpy reference's answers, ray for ray, in every bundled world.
+
+Random rays anywhere in each world (inside walls, from robots, from nowhere), every ray kind
+(sonar, IR, laser, blobfinder/camera visibility), robots moved off their starting poses: the
+first hit's distance agrees to float precision and the all-hits sets (the camera's and the
+blobfinder's) are the same pairs at the same distances. A tie between two segments at the same
+distance (walls that share an edge, a ray through a corner) may name either segment (the
+reference takes numpy's lowest index over a matrix, the grid the first it meets): the other
+segment must be one the reference meets at that distance too, and ties must be rare.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import ROOT, STAGE_WORLDS
+from zenstage.server import world as world_mod
+from zenstage.server.fastcast import CompiledCaster
+from zenstage.server.raycast import RayCaster, Rays
+
+WORLD_FILES = sorted((ROOT / "worlds").glob("*.world")) + sorted(
+    (ROOT / "worlds" / "calibration").glob("*.world")
+)
+#: rays per world and kind, in each of TRIALS robot layouts (>= 10,000 per world and kind)
+RAYS = 4000
+TRIALS = 3
+#: float32-level relative agreement of two distances computed in a different order
+REL = 2.0**-23
+#: the number of ray kinds (sonar, ir, laser, visibility) in ``server/raycast.py``
+KINDS = 4
+
+
+def _canonical(hits: tuple[np.ndarray, np.ndarray, np.ndarray]):
+    ray, seg, t = hits
+    _, first = np.unique(ray * 10**7 + seg, return_index=True)
+    ray, seg, t = ray[first], seg[first], t[first]
+    order = np.lexsort((seg, ray))  # pairs in (ray, segment) order: equal t may differ in bits
+    return ray[order], seg[order], t[order]
+
+
+@pytest.mark.parametrize(
+    "path",
+    [*WORLD_FILES, Path(STAGE_WORLDS) / "simple.world"],
+    ids=lambda p: Path(p).name,
+)
+def test_compiled_caster_equals_the_numpy_reference(path):
+    w = world_mod.load(str(path), 1, caster="numpy")
+    ref: RayCaster = w.caster
+    fast = CompiledCaster(*w.scene.ray_segments(), len(w.positions))
+    rng = np.random.default_rng(7)
+    x0, y0, x1, y1 = w.bounds()
+    off = ties = hits = 0
+    for _ in range(TRIALS):
+        poses = w.poses.copy()
+        poses[:, :2] += rng.normal(0.0, 0.3, poses[:, :2].shape)
+        poses[:, 2] += rng.normal(0.0, 1.0, len(poses))
+        ref.update(poses)
+        fast.update(poses)
+        n = RAYS
+        ox, oy = rng.uniform(x0, x1, n), rng.uniform(y0, y1, n)
+        robot = rng.integers(-1, max(len(poses), 1), n)
+        mine = robot >= 0
+        ox[mine], oy[mine] = poses[robot[mine], 0], poses[robot[mine], 1]
+        ang, length = rng.uniform(-np.pi, np.pi, n), rng.uniform(0.01, 8.0, n)
+        z = rng.uniform(0.0, 0.6, n)
+        for kind in range(KINDS):
+            rays = Rays(ox, oy, ang, length, z, robot, kind)
+            a, b = ref.first_hits(rays), fast.first_hits(rays)
+            assert np.array_equal(a.seg >= 0, b.seg >= 0), f"{path.name}: hit or miss differs"
+            close = np.abs(a.dist - b.dist) <= REL * np.maximum(np.abs(a.dist), 1e-9)
+            off += int(np.sum(~close))
+            tie = np.flatnonzero(close & (a.seg != b.seg))
+            ties += len(tie)
+            hits += int(np.sum(a.seg >= 0))
+            ra, rb = _canonical(ref.all_hits(rays)), _canonical(fast.all_hits(rays))
+            # a tie names another segment the reference also meets there, at the same distance
+            met = {(int(r), int(g)): t for r, g, t in zip(*ra, strict=True)}
+            for r in tie:
+                t = met.get((int(r), int(b.seg[r])))
+                assert t is not None and abs(t - b.dist[r]) <= REL * b.dist[r], path.name
+            assert np.array_equal(ra[0], rb[0]) and np.array_equal(ra[1], rb[1]), path.name
+            assert np.allclose(ra[2], rb[2], rtol=REL, atol=0.0), path.name
+    assert off == 0, f"{path.name}: {off} distances differ"
+    assert ties <= 0.01 * TRIALS * RAYS * KINDS, f"{path.name}: {ties} ties named otherwise"
+    assert hits > 0.05 * TRIALS * RAYS * KINDS  # the rays do meet walls
