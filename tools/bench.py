@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
+import sys
 
 
 def _print_step(res: dict) -> None:
@@ -93,6 +95,8 @@ BENCHMARKS = {
 
 
 def main(args: argparse.Namespace) -> int:
+    # SIGTERM unwinds like Ctrl-C, so the servers and clients a benchmark started are stopped
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(128 + signal.SIGTERM))
     run, show = BENCHMARKS[args.what]
     res = run(args.steps)
     if args.json:

@@ -176,9 +176,15 @@ def soak(n: int = 10, steps: int = 100_000) -> dict:
             ]
             samples: list[tuple[float, float]] = []
             t0 = time.perf_counter()
-            while any(k.poll() is None for k in kids):
-                samples.append((time.perf_counter() - t0, _rss_mb(proc.pid)))
-                time.sleep(SOAK_SAMPLE_S)
+            try:
+                while any(k.poll() is None for k in kids):
+                    samples.append((time.perf_counter() - t0, _rss_mb(proc.pid)))
+                    time.sleep(SOAK_SAMPLE_S)
+            finally:  # interrupted: no client outlives the benchmark
+                for k in kids:
+                    if k.poll() is None:
+                        k.kill()
+                        k.wait()
             wall = time.perf_counter() - t0
             samples.append((wall, _rss_mb(proc.pid)))
             failed = [k.returncode for k in kids if k.returncode != 0]
