@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from .rays import ANY_HEIGHT, Hits, Rays, Segments
 
@@ -38,6 +38,9 @@ SEGMENTS_PER_CELL = 2.0
 CELL_MIN, CELL_MAX = 0.05, 4.0
 #: Chosen: at most this many cells in a grid (a huge empty world gets bigger cells).
 MAX_CELLS = 4_000_000
+#: Chosen: a batch of at least this many rays is cast on all of numba's threads (a thread
+#: start costs more than a small batch: one Pioneer's 128 rays take about 20 us).
+PARALLEL_MIN_RAYS = 4096
 
 
 @njit(cache=True)
@@ -165,9 +168,10 @@ def _walk(r, ox, oy, dx, dy, length, z, slot, kind, edges, base, vis, sslot, zmi
         k = j * nx + i
         for q in range(start[k], start[k + 1]):
             g = base + items[q]
-            if stamp[g] == r:
-                continue
-            stamp[g] = r
+            if mode != 0:  # counting or listing: each segment once (the nearest needs no stamp)
+                if stamp[g] == r:
+                    continue
+                stamp[g] = r
             if not vis[kind, g]:
                 continue
             if sslot[g] >= 0 and sslot[g] == slot:
@@ -202,30 +206,58 @@ def _walk(r, ox, oy, dx, dy, length, z, slot, kind, edges, base, vis, sslot, zmi
 
 
 @njit(cache=True)
+def _first_one(r, ox, oy, ang, length, z, slot, kind, s_edges, vis, sslot, zmin, zmax, anyz,
+               sg, s_start, s_items, m_edges, m_base, mg, m_start, m_items, stamp):  # fmt: skip
+    """The nearest hit of ray ``r``: (distance, global segment index or -1)."""
+    dummy_t = np.empty(0)
+    dummy_s = np.empty(0, dtype=np.int64)
+    dx, dy = math.cos(ang[r]), math.sin(ang[r])
+    best, best_s, _ = _walk(
+        r, ox[r], oy[r], dx, dy, length[r], z[r], slot[r], kind[r], s_edges, 0, vis,
+        sslot, zmin, zmax, anyz, sg, s_start, s_items, stamp, 0, np.inf, -1, dummy_t,
+        dummy_s, 0,
+    )  # fmt: skip
+    # the moving outlines only matter up to the static hit: a farther one cannot win, and
+    # one at the same distance loses the tie (its global index is larger)
+    reach = min(length[r], best)
+    best, best_s, _ = _walk(
+        r, ox[r], oy[r], dx, dy, reach, z[r], slot[r], kind[r], m_edges, m_base, vis,
+        sslot, zmin, zmax, anyz, mg, m_start, m_items, stamp, 0, best, best_s, dummy_t,
+        dummy_s, 0,
+    )  # fmt: skip
+    if best_s >= 0:
+        return best, best_s
+    return length[r], -1
+
+
+@njit(cache=True)
 def _cast_first(ox, oy, ang, length, z, slot, kind, s_edges, vis, sslot, zmin, zmax, anyz,
                 sg, s_start, s_items, m_edges, m_base, mg, m_start, m_items, stamp):  # fmt: skip
     """The nearest hit of every ray: (distance, global segment index or -1)."""
     n = ox.shape[0]
     dist = np.empty(n)
-    seg = np.full(n, -1, dtype=np.int64)
-    dummy_t = np.empty(0)
-    dummy_s = np.empty(0, dtype=np.int64)
+    seg = np.empty(n, dtype=np.int64)
     for r in range(n):
-        dx, dy = math.cos(ang[r]), math.sin(ang[r])
-        best, best_s, _ = _walk(
-            r, ox[r], oy[r], dx, dy, length[r], z[r], slot[r], kind[r], s_edges, 0, vis,
-            sslot, zmin, zmax, anyz, sg, s_start, s_items, stamp, 0, np.inf, -1, dummy_t,
-            dummy_s, 0,
+        dist[r], seg[r] = _first_one(
+            r, ox, oy, ang, length, z, slot, kind, s_edges, vis, sslot, zmin, zmax, anyz,
+            sg, s_start, s_items, m_edges, m_base, mg, m_start, m_items, stamp,
         )  # fmt: skip
-        best, best_s, _ = _walk(
-            r, ox[r], oy[r], dx, dy, length[r], z[r], slot[r], kind[r], m_edges, m_base, vis,
-            sslot, zmin, zmax, anyz, mg, m_start, m_items, stamp, 0, best, best_s, dummy_t,
-            dummy_s, 0,
+    return dist, seg
+
+
+@njit(cache=True, parallel=True)
+def _cast_first_parallel(ox, oy, ang, length, z, slot, kind, s_edges, vis, sslot, zmin, zmax,
+                         anyz, sg, s_start, s_items, m_edges, m_base, mg, m_start, m_items,
+                         stamp):  # fmt: skip
+    """``_cast_first`` over numba's threads, for big batches (rays are independent)."""
+    n = ox.shape[0]
+    dist = np.empty(n)
+    seg = np.empty(n, dtype=np.int64)
+    for r in prange(n):
+        dist[r], seg[r] = _first_one(
+            r, ox, oy, ang, length, z, slot, kind, s_edges, vis, sslot, zmin, zmax, anyz,
+            sg, s_start, s_items, m_edges, m_base, mg, m_start, m_items, stamp,
         )  # fmt: skip
-        if best_s >= 0:
-            dist[r], seg[r] = best, best_s
-        else:
-            dist[r] = length[r]
     return dist, seg
 
 
@@ -383,7 +415,8 @@ class CompiledCaster:
 
     def first_hits(self, rays: Rays) -> Hits:
         """The nearest hit of every ray (its length and -1 on a miss)."""
-        return Hits(*self._run(rays, _cast_first))
+        fn = _cast_first_parallel if len(rays.ox) >= PARALLEL_MIN_RAYS else _cast_first
+        return Hits(*self._run(rays, fn))
 
     def all_hits(self, rays: Rays) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Every hit (ray, segment, distance), sorted by ray then distance (for cameras)."""

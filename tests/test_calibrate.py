@@ -17,6 +17,22 @@ def test_derived_worlds_are_what_worldgen_makes():
         assert path.read_text(encoding="utf-8") == text, (
             f"{path}: run zenstage calibrate --make-worlds"
         )
+    import cv2
+    import numpy as np
+
+    png = cv2.imread(str(worldgen.CAVE_PNG), cv2.IMREAD_GRAYSCALE)
+    assert np.array_equal(png < 128, worldgen.cave_mask()), "cave.png: run --make-worlds"
+
+
+def test_the_cave_benchmark_is_100_laser_pioneers_on_free_floor():
+    w = world_mod.load(str(worldgen.CAVE), 0)
+    assert len(w.positions) == 100
+    lasers = [m for m in w.of_kind["ranger"] if len(m.sensors) == 1]
+    assert len(lasers) == 100 and all(m.sensors[0].samples == 180 for m in lasers)
+    for name in w.robots:  # a first step forward: nobody starts against rock or a neighbour
+        w.set_speed(name, 0.3, 0.0, 0.0)
+    w.step()
+    assert not w.drive.stall.any() and w.drive.collisions.sum() == 0
 
 
 def test_the_mirror_world_is_the_training_world_the_other_way_round():

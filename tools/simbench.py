@@ -20,6 +20,7 @@ import pymunk
 from ..server import world as world_mod
 from ..server.raycast import CAMERA, place_rays
 from .common import WORLDS
+from .worldgen import CAVE
 
 #: Sonar-only Pioneers in the sensor benchmark; the arena grows to keep 3 m between robots.
 SENSOR_ROBOT_COUNTS = (1, 10, 100, 1000)
@@ -214,17 +215,20 @@ def bench_sensors(steps: int = 0) -> dict:
         with open(path, "w") as f:
             f.write(text.replace("define bot position", SONAR_DEFINE + "\ndefine bot position"))
         specs.append({"case": f"arena_{n}_sonar_pioneers", "path": path, "steps": steps})
+    specs.append({"case": "cave_100_laser_pioneers", "path": str(CAVE), "steps": steps})
     ctx = mp.get_context("spawn")
     cases = []
     for spec in specs:
         with ctx.Pool(1) as pool:
             cases.append(pool.apply(_sensor_case, (spec,)))
     out = {"benchmark": "sensors", "interval_sim_s": 0.1, "cases": cases}
-    s1c, big = cases[0], cases[-1]
+    s1c, big, cave = cases[0], cases[-2], cases[-1]
     out["targets"] = {
-        "s1_pioneer_x_real_time": {"min": 1000, "stretch": 3000, "got": s1c["x_real_time"]},
-        "1000_sonar_pioneers_x_real_time": {"min": 1, "stretch": 3, "got": big["x_real_time"]},
+        "s1_pioneer_x_real_time": {"min": 3000, "got": s1c["x_real_time"]},
+        "1000_sonar_pioneers_x_real_time": {"min": 15, "got": big["x_real_time"]},
         "s1_peak_rss_mb": {"max": 200, "got": s1c["peak_rss_mb"]},
         "1000_peak_rss_mb": {"max": 1024, "got": big["peak_rss_mb"]},
+        "cave_100_laser_pioneers_x_real_time": {"min": 10, "got": cave["x_real_time"]},
+        "cave_peak_rss_mb": {"max": 400, "got": cave["peak_rss_mb"]},
     }
     return out

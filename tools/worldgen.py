@@ -18,6 +18,8 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import numpy as np
+
 from .common import WORLDS
 
 TRAINING = WORLDS / "training.world"
@@ -123,14 +125,114 @@ window
 def derived() -> dict[Path, str]:
     """Each derived world file and the text it should hold."""
     text = TRAINING.read_text(encoding="utf-8")
-    return {MIRROR: mirrored(text), PIONEER: scaled(text)}
+    return {MIRROR: mirrored(text), PIONEER: scaled(text), CAVE: cave_world_text(cave_mask())}
 
 
 def write_all() -> list[Path]:
     """Write every derived world; returns the files written."""
+    import cv2
+
     out = []
     for path, text in derived().items():
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(text, encoding="utf-8")
         out.append(path)
+    cv2.imwrite(str(CAVE_PNG), np.where(cave_mask(), 0, 255).astype(np.uint8))
+    out.append(CAVE_PNG)
     return out
+
+
+# ------------------------------------------------------------------------------------------
+# The cave benchmark (``zenstage bench sensors``): Stage's benchmark in the style of its
+# simple.world, 100 Pioneers with a 180-sample laser each in a 16 x 16 m bitmap cave. Stage's
+# own cave.png is not ours to ship, so the cave is grown here from a seed (a cellular
+# automaton, smoothed), and the robots stand on free floor drawn from the same seed.
+# ------------------------------------------------------------------------------------------
+CAVE = WORLDS / "bench" / "cave.world"
+CAVE_PNG = WORLDS / "bench" / "cave.png"
+#: Chosen: the cave's side (m), as Stage's cave.png in simple.world.
+CAVE_SIZE_M = 16.0
+#: Chosen: the bitmap's side (px): 4 cm a pixel (Stage's cave.png: 500 px, 3.2 cm).
+CAVE_PX = 400
+#: Chosen: the automaton's grid (cells a side), first fill and smoothing passes.
+CAVE_CELLS, CAVE_FILL, CAVE_PASSES = 64, 0.42, 4
+#: Chosen: least distance from a robot's centre to rock, and between two robots' centres (m).
+CAVE_CLEARANCE_M, CAVE_SPACING_M = 0.45, 0.9
+CAVE_ROBOTS, CAVE_SEED = 100, 16
+
+
+def cave_mask(seed: int = CAVE_SEED) -> np.ndarray:
+    """The cave as a (CAVE_PX, CAVE_PX) bool image, True = rock, row 0 at the top."""
+    import cv2
+
+    rng = np.random.default_rng(seed)
+    rock = rng.random((CAVE_CELLS, CAVE_CELLS)) < CAVE_FILL
+    for _ in range(CAVE_PASSES):  # the 4-5 rule: rock where 5 or more of the 9 cells are rock
+        padded = np.pad(rock, 1, constant_values=True).astype(np.int8)
+        k = sum(
+            padded[1 + dy : 1 + dy + CAVE_CELLS, 1 + dx : 1 + dx + CAVE_CELLS]
+            for dy in (-1, 0, 1)
+            for dx in (-1, 0, 1)
+        )
+        rock = k >= 5
+    # keep the largest open region, so every robot can reach every other
+    n, labels = cv2.connectedComponents((~rock).astype(np.uint8), connectivity=4)
+    sizes = np.bincount(labels.ravel(), minlength=n)
+    sizes[0] = 0
+    open_ = labels == int(np.argmax(sizes)) if n > 1 else ~rock
+    img = cv2.resize(open_.astype(np.float32), (CAVE_PX, CAVE_PX), interpolation=cv2.INTER_LINEAR)
+    img = cv2.GaussianBlur(img, (0, 0), CAVE_PX / CAVE_CELLS / 2)
+    rock = img < 0.5
+    rock[0, :] = rock[-1, :] = rock[:, 0] = rock[:, -1] = True  # a closed boundary
+    return rock
+
+
+def cave_poses(rock: np.ndarray, n: int = CAVE_ROBOTS, seed: int = CAVE_SEED) -> list:
+    """``n`` robot poses (x, y, heading deg) on free floor, apart from rock and each other."""
+    import cv2
+
+    px = CAVE_SIZE_M / rock.shape[0]
+    clear = cv2.distanceTransform((~rock).astype(np.uint8), cv2.DIST_L2, 5) * px
+    rows, cols = np.nonzero(clear >= CAVE_CLEARANCE_M)
+    rng = np.random.default_rng(seed + 1)
+    poses: list[tuple[float, float, float]] = []
+    for i in rng.permutation(len(rows)):
+        x = (cols[i] + 0.5) * px - CAVE_SIZE_M / 2
+        y = CAVE_SIZE_M / 2 - (rows[i] + 0.5) * px  # image row 0 is the top (+y)
+        if all((x - a) ** 2 + (y - b) ** 2 >= CAVE_SPACING_M**2 for a, b, _ in poses):
+            poses.append((round(x, 3), round(y, 3), round(float(rng.uniform(-180, 180)), 1)))
+            if len(poses) == n:
+                return poses
+    raise ValueError(f"the cave has room for {len(poses)} robots, not {n}")
+
+
+def cave_world_text(rock: np.ndarray, n: int = CAVE_ROBOTS, seed: int = CAVE_SEED) -> str:
+    head = f"""# cave.world - zenstage's scale benchmark, in the style of Stage's simple.world:
+# {n} Pioneer 2-DX (Stage's pioneer2dx, 16 sonars) each with a SICK LMS200 laser (180 samples,
+# 8 m, 180 deg) in a {CAVE_SIZE_M:g} x {CAVE_SIZE_M:g} m bitmap cave (cave.png).
+# Made by tools/worldgen.py (zenstage calibrate --make-worlds), seed {seed}; do not edit.
+
+include "../pioneer.inc"
+include "../map.inc"
+
+quit_time 3600
+resolution 0.02
+interval_sim 100
+
+# Stage's sick.inc values (LMS200 factory settings)
+define sicksensor sensor ( range [ 0.0 8.0 ] pose [ 0 0 0.1 0 ] fov 180 samples 180 )
+define sicklaser ranger ( sicksensor() color "blue" size [ 0.156 0.155 0.19 ] )
+
+floorplan
+(
+  name "cave"
+  size [{CAVE_SIZE_M:g} {CAVE_SIZE_M:g} 0.800]
+  pose [0 0 0 0]
+  bitmap "cave.png"
+)
+"""
+    robots = [
+        f'pioneer2dx( name "r{i}" pose [ {x:g} {y:g} 0 {a:g} ] sicklaser( pose [ 0 0 0 0 ] ) )'
+        for i, (x, y, a) in enumerate(cave_poses(rock, n, seed))
+    ]
+    return head + "\n" + "\n".join(robots) + "\n"

@@ -183,6 +183,11 @@ class RangerArray:
         nearest = bool(np.all(self.reduce == _NEAREST)) and not self.is_lookup.any()
         self.simple = pad if uniform and nearest else None
         self.single = pad[:, 0].copy() if uniform and pad.shape[1] == 1 else None
+        # the general reduction runs per group of sensors with the same sample count, so a
+        # 180-sample laser does not pad a thousand 3-sample sonars to 180 columns
+        self.groups = [
+            (idx, pad[idx, :c]) for c in np.unique(counts) for idx in [np.flatnonzero(counts == c)]
+        ]
         self.ray_values = np.zeros(len(local))
         self.ray_intensity = np.zeros(len(local))
         self.values = np.zeros(n_s)
@@ -230,23 +235,19 @@ class RangerArray:
             pick = self.simple[np.arange(len(j)), j]
             self.values, self.intensity = v[pick], inten[pick]
             return
-        pad = self.pad
-        valid = pad >= 0
-        pv = np.where(valid, v[np.maximum(pad, 0)], np.nan)
-        pi = np.where(valid, inten[np.maximum(pad, 0)], 0.0)
-        key = np.where(self.is_lookup[:, None], -pv, pv)  # nearest: smallest range, largest raw
-        key = np.where(valid, key, np.inf)
-        j = np.argmin(key, axis=1)
-        rows = np.arange(len(pad))
-        near_v, near_i = pv[rows, j], pi[rows, j]
-        mean_v = np.nansum(pv, axis=1) / self.counts
-        mean_i = pi.sum(axis=1) / self.counts
-        self.values = np.select(
-            [self.reduce == _NEAREST, self.reduce == _MEAN], [near_v, mean_v], pv[:, 0]
-        )
-        self.intensity = np.select(
-            [self.reduce == _NEAREST, self.reduce == _MEAN], [near_i, mean_i], pi[:, 0]
-        )
+        values, intensity = np.empty(len(self.pad)), np.empty(len(self.pad))
+        for idx, pad in self.groups:
+            pv, pi = v[pad], inten[pad]
+            key = np.where(self.is_lookup[idx, None], -pv, pv)  # nearest: least range, most raw
+            j = np.argmin(key, axis=1)
+            rows = np.arange(len(pad))
+            near_v, near_i = pv[rows, j], pi[rows, j]
+            mean_v = np.nansum(pv, axis=1) / self.counts[idx]
+            mean_i = pi.sum(axis=1) / self.counts[idx]
+            red = self.reduce[idx]
+            values[idx] = np.select([red == _NEAREST, red == _MEAN], [near_v, mean_v], pv[:, 0])
+            intensity[idx] = np.select([red == _NEAREST, red == _MEAN], [near_i, mean_i], pi[:, 0])
+        self.values, self.intensity = values, intensity
 
     def reading(self, k: int) -> RangerReading:
         """Ranger ``k``'s current data (copies, safe to keep)."""
