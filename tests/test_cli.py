@@ -97,6 +97,15 @@ def test_sim_calls_a_robot_at_speed_zero_still():
     assert "still" in line and "moving" not in line
 
 
+def test_sim_shows_progress_on_request_and_not_in_a_pipe():
+    r = run_cli("sim", S1, "--steps", "2000", "--speed", "0.3", "0.2", "--progress")
+    assert r.returncode == 0, r.stderr
+    last = r.stderr.replace("\r", "\n").strip().splitlines()[-1]
+    assert "2000/2000" in last and "sim " in last and "x real time" in last, last
+    quiet = run_cli("sim", S1, "--steps", "50")  # stderr is a pipe here: no progress line
+    assert "real time" not in quiet.stderr
+
+
 BAD = [
     ("render",),
     ("render", "nowhere.world"),

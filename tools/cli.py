@@ -62,12 +62,17 @@ def cmd_sim(args: argparse.Namespace) -> int:
     targets = args.robot or list(w.robots)
     for name in targets:
         w.set_speed(name, vx, 0.0, va)
+    from .progress import RunProgress, wanted
+
+    bar = RunProgress(w.interval_sim, args.steps, wanted(args.progress))
     steps = 0
     for _ in range(args.steps):
         if w.done:
             break
         w.step()
         steps += 1
+        bar.update(steps, w.time)
+    bar.close(steps, w.time)
     print(f"world {w.name}: {steps} steps, sim time {w.time:.2f} s, seed {w.seed}")
     for r in w.positions:
         x, y, a = w.poses[r.slot]
@@ -96,6 +101,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
 
 def cmd_serve(args: argparse.Namespace) -> int:
     import signal
+    import threading
 
     from ..server.service import ServeOptions, Service, ServiceError
 
@@ -151,7 +157,15 @@ def cmd_serve(args: argparse.Namespace) -> int:
 
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
-    return svc.run()
+    from .progress import wanted, watch
+
+    shown = threading.Event()
+    if wanted(args.progress):
+        watch(w, shown, True, lambda: f"lockstep clients: {len(svc.sync_clients)}")
+    try:
+        return svc.run()
+    finally:
+        shown.set()
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -277,6 +291,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("-q", "--quiet", action="store_true", help="do not print warnings")
     r.set_defaults(func=cmd_render)
 
+    PROGRESS_HELP = (
+        "show sim time, steps/s and x real time on stderr (default: when stderr is a terminal)"
+    )
     s = command("sim", "step a world headless with constant robot speeds")
     s.add_argument("world", help="a Stage world file")
     s.add_argument("--steps", type=int, default=100, help="steps of interval_sim to run")
@@ -292,6 +309,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=int, default=0, help="seed of every random choice")
     s.add_argument("-o", "--output", help="also write a PNG of the final state")
     s.add_argument("-q", "--quiet", action="store_true", help="do not print warnings")
+    s.add_argument("--progress", action=argparse.BooleanOptionalAction, help=PROGRESS_HELP)
     s.set_defaults(func=cmd_sim)
 
     v = command("serve", "serve a world's devices over Zenoh")
@@ -312,6 +330,7 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--stay", action="store_true", help="free-running: keep serving after quit_time")
     v.add_argument("--quit-time", type=float, help="episode limit in s (none given: the world's)")
     v.add_argument("-q", "--quiet", action="store_true", help="do not print warnings")
+    v.add_argument("--progress", action=argparse.BooleanOptionalAction, help=PROGRESS_HELP)
     v.set_defaults(func=cmd_serve)
 
     u = command("run", "run a controller file defining main(client, args), or stl", add_help=False)
