@@ -207,10 +207,9 @@ def _walk(r, ox, oy, dx, dy, length, z, slot, kind, edges, base, vis, sslot, zmi
 
 @njit(cache=True)
 def _first_one(r, ox, oy, ang, length, z, slot, kind, s_edges, vis, sslot, zmin, zmax, anyz,
-               sg, s_start, s_items, m_edges, m_base, mg, m_start, m_items, stamp):  # fmt: skip
+               sg, s_start, s_items, m_edges, m_base, mg, m_start, m_items, stamp, dummy_t,
+               dummy_s):  # fmt: skip
     """The nearest hit of ray ``r``: (distance, global segment index or -1)."""
-    dummy_t = np.empty(0)
-    dummy_s = np.empty(0, dtype=np.int64)
     dx, dy = math.cos(ang[r]), math.sin(ang[r])
     best, best_s, _ = _walk(
         r, ox[r], oy[r], dx, dy, length[r], z[r], slot[r], kind[r], s_edges, 0, vis,
@@ -237,10 +236,13 @@ def _cast_first(ox, oy, ang, length, z, slot, kind, s_edges, vis, sslot, zmin, z
     n = ox.shape[0]
     dist = np.empty(n)
     seg = np.empty(n, dtype=np.int64)
+    dummy_t = np.empty(0)
+    dummy_s = np.empty(0, dtype=np.int64)
     for r in range(n):
         dist[r], seg[r] = _first_one(
             r, ox, oy, ang, length, z, slot, kind, s_edges, vis, sslot, zmin, zmax, anyz,
-            sg, s_start, s_items, m_edges, m_base, mg, m_start, m_items, stamp,
+            sg, s_start, s_items, m_edges, m_base, mg, m_start, m_items, stamp, dummy_t,
+            dummy_s,
         )  # fmt: skip
     return dist, seg
 
@@ -253,10 +255,13 @@ def _cast_first_parallel(ox, oy, ang, length, z, slot, kind, s_edges, vis, sslot
     n = ox.shape[0]
     dist = np.empty(n)
     seg = np.empty(n, dtype=np.int64)
+    dummy_t = np.empty(0)
+    dummy_s = np.empty(0, dtype=np.int64)
     for r in prange(n):
         dist[r], seg[r] = _first_one(
             r, ox, oy, ang, length, z, slot, kind, s_edges, vis, sslot, zmin, zmax, anyz,
-            sg, s_start, s_items, m_edges, m_base, mg, m_start, m_items, stamp,
+            sg, s_start, s_items, m_edges, m_base, mg, m_start, m_items, stamp, dummy_t,
+            dummy_s,
         )  # fmt: skip
     return dist, seg
 
