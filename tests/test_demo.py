@@ -19,4 +19,4 @@ def test_demo_runs_server_and_stl_pioneer_and_writes_picture(tmp_path):
 def test_demo_with_a_missing_genome_is_one_line(tmp_path):
     r = run_cli("demo", "--genome", str(tmp_path / "none.txt"), "-o", str(tmp_path / "x.png"))
     assert r.returncode == 2
-    assert r.stdout.strip().endswith("none.txt: no such file") and "Traceback" not in r.stderr
+    assert r.stderr.strip().endswith("none.txt: no such file") and r.stderr.count("\n") == 1
