@@ -14,14 +14,12 @@ import json
 from importlib import metadata
 from pathlib import Path
 
+from ..client.exitcodes import EXIT_INTERRUPTED, EXIT_RUN_ERROR, EXIT_USER_ERROR  # noqa: F401
+
 ROOT = Path(__file__).resolve().parents[1]
 WORLDS = ROOT / "worlds"
 GENOMES = ROOT / "genomes"
 GENOME = GENOMES / "epuck-evolved.txt"
-
-EXIT_RUN_ERROR = 1
-EXIT_USER_ERROR = 2
-EXIT_INTERRUPTED = 130
 
 
 class UserError(ValueError):

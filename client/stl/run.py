@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import TextIO
 
 from ...proxies import PlayerClient, PlayerError
+from ..exitcodes import EXIT_RUN_ERROR, EXIT_USER_ERROR
 from ..platforms.base import PlatformError
 from ..platforms.epuck import EpuckRobot
 from ..platforms.pioneer import PioneerRobot
@@ -29,8 +30,6 @@ from . import params as params_mod
 from .network import IDIOTYPIC, MODES
 
 PLATFORMS = {"pioneer": PioneerRobot, "epuck": EpuckRobot}
-EXIT_USER_ERROR = 2
-EXIT_RUN_ERROR = 1
 
 
 class UsageError(Exception):
