@@ -2,7 +2,8 @@
 
 Serve a Stage world's robots over Zenoh (serve), connect controllers to them (run, demo),
 draw and step worlds (render, sim), evolve e-puck behaviours (evolve), run the transfer
-experiment and look into it (experiment, analyze, calibrate), and measure it all (bench).
+experiment and look into it (experiment, analyze, calibrate), keep a run at the wire and play
+it again (record, replay), and measure it all (bench).
 ``zenstage COMMAND --help`` describes each command and its options, with their defaults.
 """
 
@@ -11,6 +12,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ..proxies import wire
 from ..server.worldfile import WorldFileError
 from .common import EXIT_USER_ERROR, version
 
@@ -258,6 +260,18 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     return calibrate.main(args)
 
 
+def cmd_record(args: argparse.Namespace) -> int:
+    from . import recording
+
+    return recording.main_record(args)
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    from . import recording
+
+    return recording.main_replay(args)
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     from . import bench
 
@@ -407,6 +421,30 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--make-worlds", action="store_true", help="rewrite the derived worlds, stop")
     _add_run_options(c)
     c.set_defaults(func=cmd_calibrate)
+
+    rec = command("record", "record every sample of a server (bundles, data, commands) to MCAP")
+    rec.add_argument("--connect", default=wire.endpoint(), help="the server's Zenoh endpoint")
+    rec.add_argument("--name", help="only this server's keys (its prefix; none given: all)")
+    rec.add_argument("-o", "--output", required=True, help="the MCAP file to write")
+    rec.add_argument(
+        "--duration",
+        type=float,
+        help="stop after this many s of wall time (none given: at the episode's end or Ctrl-C)",
+    )
+    rec.add_argument("--zenoh-config", help="a Zenoh JSON5 config file (credentials, TLS)")
+    rec.set_defaults(func=cmd_record)
+
+    rep = command("replay", "publish a recording again under its keys, for passive clients")
+    rep.add_argument("recording", help="an MCAP file from zenstage record")
+    rep.add_argument("--listen", default=wire.endpoint(), help="Zenoh endpoint to listen on")
+    rep.add_argument(
+        "--speedup", type=float, default=1.0, help="multiple of the recorded sim time (<= 0: max)"
+    )
+    rep.add_argument(
+        "--wait", type=float, default=10.0, help="wait this long (s) for a first subscriber"
+    )
+    rep.add_argument("--zenoh-config", help="a Zenoh JSON5 config file (routers, TLS, ACL)")
+    rep.set_defaults(func=cmd_replay)
 
     b = command("bench", "benchmarks: figures and ratios against a baseline of the same run")
     b.add_argument(
