@@ -138,6 +138,11 @@ BAD = [
     ("experiment", "--scheduler", "tcp://127.0.0.1:9"),
     ("analyze", "nowhere.jsonl"),
     ("calibrate", "--runs", "-1"),
+    ("record",),  # no -o
+    ("record", "-o", "nowhere/run.mcap"),
+    ("record", "--connect", "tcp/127.0.0.1:99999", "-o", "run.mcap"),
+    ("replay", "nowhere.mcap"),
+    ("replay", str(WORLDS / "s1.world")),  # not a recording
     ("bench", "everything"),
     ("no-such-command",),
 ]
