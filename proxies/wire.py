@@ -50,6 +50,7 @@ SIM_SET_POSE = "set_pose"
 SIM_RESET = "reset"
 SIM_EPISODE = "episode"
 SIM_SNAPSHOT = "snapshot"
+SIM_SCENE = "scene"  # what a viewer draws once per layout: walls, goals, outlines, rays
 
 
 class WireError(ValueError):

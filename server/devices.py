@@ -224,6 +224,10 @@ class DeviceServer:
             if robot is not None and robot not in self.by_robot:
                 raise wire.WireError(f"{what}: unknown robot {robot!r}")
             return wire.pack({"messages": self.all_data(robot)})
+        if req == wire.SIM_SCENE:
+            from .sceneinfo import scene_dict
+
+            return wire.pack({"prefix": self.prefix, **scene_dict(w, self.by_robot)})
         raise wire.WireError(f"{what}: unknown request")
 
 

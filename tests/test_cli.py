@@ -24,7 +24,7 @@ S1 = str(WORLDS / "s1.world")
 WANDER = str(ROOT / "client" / "examples" / "wander.py")
 AVOID = str(ROOT / "client" / "examples" / "sonarobstacleavoid.py")
 COMMANDS = ("render", "sim", "serve", "run", "demo", "evolve", "experiment", "analyze",
-            "calibrate", "record", "replay", "bench")  # fmt: skip
+            "calibrate", "record", "replay", "view", "bench")  # fmt: skip
 
 
 def test_the_readmes_sequence_serve_then_two_controllers(server):

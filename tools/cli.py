@@ -272,6 +272,15 @@ def cmd_replay(args: argparse.Namespace) -> int:
     return recording.main_replay(args)
 
 
+def cmd_view(args: argparse.Namespace) -> int:
+    try:
+        from . import view
+    except ImportError:
+        print("zenstage view: needs Rerun: pip install 'zenstage[view]'", file=sys.stderr)
+        return EXIT_USER_ERROR
+    return view.main(args)
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     from . import bench
 
@@ -433,6 +442,20 @@ def build_parser() -> argparse.ArgumentParser:
     )
     rec.add_argument("--zenoh-config", help="a Zenoh JSON5 config file (credentials, TLS)")
     rec.set_defaults(func=cmd_record)
+
+    vw = command("view", "watch a world live in Rerun (a passive client), or save a recording")
+    vw.add_argument("--connect", default=wire.endpoint(), help="the server's Zenoh endpoint")
+    vw.add_argument("--name", help="the server's prefix (none given: the first that answers)")
+    vw.add_argument("--robot", action="append", help="only this robot (repeatable)")
+    vw.add_argument("--web", action="store_true", help="serve Rerun's web viewer on 127.0.0.1")
+    vw.add_argument("--web-port", type=int, default=9090, help="the web viewer's port")
+    vw.add_argument("--save", help="write a Rerun recording (.rrd) instead of showing it")
+    vw.add_argument(
+        "--duration", type=float, help="stop after this many s of wall time (none given: Ctrl-C)"
+    )
+    vw.add_argument("--timeout", type=float, default=10.0, help="wait this long for the server")
+    vw.add_argument("--zenoh-config", help="a Zenoh JSON5 config file (credentials, TLS)")
+    vw.set_defaults(func=cmd_view)
 
     rep = command("replay", "publish a recording again under its keys, for passive clients")
     rep.add_argument("recording", help="an MCAP file from zenstage record")

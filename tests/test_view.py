@@ -1,0 +1,86 @@
+"""The Rerun view: what a recording of a world holds, read back from the .rrd file."""
+
+from __future__ import annotations
+
+from collections import Counter
+
+import numpy as np
+import pytest
+from conftest import WORLDS, run_cli
+from serverfix import server_fixture  # noqa: F401
+from zenstage.proxies import wire
+from zenstage.server import world as world_mod
+from zenstage.server.devices import DeviceServer
+
+rr = pytest.importorskip("rerun")
+from rerun.chunk import RrdReader  # noqa: E402
+from zenstage.tools import view  # noqa: E402
+
+STEPS = 30
+
+
+def _read(path) -> tuple[Counter, dict]:
+    rows, last = Counter(), {}
+    for ch in RrdReader(str(path)).stream():
+        rows[ch.entity_path] += ch.num_rows
+        last[ch.entity_path] = ch.to_record_batch()
+    return rows, last
+
+
+def test_a_world_logs_its_scene_once_and_every_step(tmp_path):
+    w = world_mod.load(str(WORLDS / "s1.world"), 1)
+    dev = DeviceServer(w, "s1")
+    out = tmp_path / "s1.rrd"
+    rec = rr.RecordingStream("zenstage-test")
+    rec.save(str(out))
+    log = view.RerunLog(rec)
+    log.log_scene(wire.unpack(dev.sim_request(wire.SIM_SCENE, wire.pack({}))))
+    w.set_speed("r0", 0.3, 0.0, 0.4)
+    for _ in range(STEPS):
+        w.step()
+        log.log_step("r0", wire.unpack(dev.robot_data("r0", False)[1]))
+    rec.flush()
+    rec.disconnect()
+    rows, last = _read(out)
+    for once in ("/world/walls", "/world/goals", "/world/info"):
+        assert rows[once] == 1, once
+    for every in ("/world/robots/r0/body", "/world/robots/r0/pose", "/world/robots/r0/ranger0",
+                  "/cameras/r0/blobfinder0", "/episode/time"):  # fmt: skip
+        assert rows[every] == STEPS, (every, rows[every])
+    # the last step's sonar rays are as long as the last readings, from where the robot is
+    strips = last["/world/robots/r0/ranger0"].column("LineStrips2D:strips")[-1].as_py()
+    seg = np.asarray(strips, dtype=float)
+    lengths = np.hypot(*(seg[:, 1] - seg[:, 0]).T)
+    ranges = w.ranger_reading(w.by_name["r0.ranger:0"]).ranges
+    assert len(seg) == 16 and np.allclose(lengths, ranges, atol=1e-5)
+    x, y, _ = w.poses[0]
+    assert np.all(np.hypot(seg[:, 0, 0] - x, seg[:, 0, 1] - y) < 0.3)  # rays start on the body
+    walls = last["/world/walls"].column("LineStrips2D:strips")[0].as_py()
+    assert len(walls) == len(w.scene.ray_segments()[0].edges)
+
+
+def test_view_saves_a_live_server_run(server, tmp_path):
+    srv = server(str(WORLDS / "s1.world"), "--quit-time", "5")
+    out = tmp_path / "live.rrd"
+    import subprocess
+    import sys
+
+    viewer = subprocess.Popen(
+        [sys.executable, "-m", "zenstage.tools.cli", "view", "--connect", srv.endpoint,
+         "--save", str(out), "--duration", "15"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    assert viewer.stdout.readline().startswith("zenstage view: watching s1")
+    r = run_cli("run", "client/examples/wander.py", "--connect", srv.endpoint, timeout=60)
+    assert r.returncode == 0, r.stderr
+    o, e = viewer.communicate(timeout=60)
+    assert viewer.returncode == 0, e
+    rows, _ = _read(out)
+    assert rows["/world/walls"] == 1 and rows["/world/robots/r0/pose"] >= 40, rows
+
+
+def test_view_without_a_server_is_one_line(tmp_path):
+    r = run_cli("view", "--connect", "tcp/127.0.0.1:9", "--save", str(tmp_path / "x.rrd"),
+                "--timeout", "1")  # fmt: skip
+    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+    assert "tcp/127.0.0.1:9" in r.stderr
