@@ -42,7 +42,8 @@ def scene_dict(w: World, devices: dict[str, list]) -> dict:
         }
         for d in devs:
             if d.interface == "ranger" and rangers is not None and d.model in rangers.models:
-                entry["rangers"][str(d.index)] = _ranger_rays(rangers, rangers.models.index(d.model))
+                k = rangers.models.index(d.model)
+                entry["rangers"][str(d.index)] = _ranger_rays(rangers, k)
         robots[name] = entry
     return {
         "world": w.name,
