@@ -53,8 +53,8 @@ def test_a_world_logs_its_scene_once_and_every_step(tmp_path):
     lengths = np.hypot(*(seg[:, 1] - seg[:, 0]).T)
     ranges = w.ranger_reading(w.by_name["r0.ranger:0"]).ranges
     assert len(seg) == 16 and np.allclose(lengths, ranges, atol=1e-5)
-    x, y, _ = w.poses[0]
-    assert np.all(np.hypot(seg[:, 0, 0] - x, seg[:, 0, 1] - y) < 0.3)  # rays start on the body
+    x, y, _ = w.poses[0]  # rays start on the body (y negated: Rerun's 2-D views point y down)
+    assert np.all(np.hypot(seg[:, 0, 0] - x, seg[:, 0, 1] + y) < 0.3)
     walls = last["/world/walls"].column("LineStrips2D:strips")[0].as_py()
     assert len(walls) == len(w.scene.ray_segments()[0].edges)
 

@@ -449,6 +449,9 @@ def build_parser() -> argparse.ArgumentParser:
     vw.add_argument("--robot", action="append", help="only this robot (repeatable)")
     vw.add_argument("--web", action="store_true", help="serve Rerun's web viewer on 127.0.0.1")
     vw.add_argument("--web-port", type=int, default=9090, help="the web viewer's port")
+    vw.add_argument(
+        "--grpc-port", type=int, default=9876, help="the port the web viewer reads the data from"
+    )
     vw.add_argument("--save", help="write a Rerun recording (.rrd) instead of showing it")
     vw.add_argument(
         "--duration", type=float, help="stop after this many s of wall time (none given: Ctrl-C)"

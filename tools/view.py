@@ -4,7 +4,8 @@
 
 A passive Zenoh client (it never holds the lockstep clock). Once per layout it asks the server
 for the scene (``sim/req/scene``: walls and floorplans, goal zones, outlines, where each ranger
-reading's ray starts) and logs it; every step it logs each robot's outline and pose, its trail,
+reading's ray starts) and logs it (y negated: Rerun's 2-D views point y down); every
+step it logs each robot's outline and pose, its trail,
 its ranger rays and hits, blobfinder blobs, camera images, collisions as events and the episode
 clock, all from the robots' bundles (``proxies/wire.py``). ``--web`` serves Rerun's web viewer
 on 127.0.0.1 and prints the address; ``--save`` writes a recording; with neither, the native
@@ -43,7 +44,14 @@ class ViewError(ValueError):
 
 
 def _strips(edges) -> list[list[list[float]]]:
-    return [[[e[0], e[1]], [e[2], e[3]]] for e in edges]
+    """Segments (x0 y0 x1 y1) as two-point strips, y negated (see :func:`_up`)."""
+    return [[[e[0], -e[1]], [e[2], -e[3]]] for e in edges]
+
+
+def _up(pts) -> np.ndarray:
+    """World points as Rerun draws them: its 2-D views point y down, so y is negated and the
+    picture is the one ``zenstage render`` draws (y up)."""
+    return np.asarray(pts, dtype=float).reshape(-1, 2) * [1.0, -1.0]
 
 
 def _place(pose, pts: np.ndarray) -> np.ndarray:
@@ -76,7 +84,8 @@ class RerunLog:
             rr.LineStrips2D(_strips(sc["walls"]), colors=np.asarray(sc["wall_colors"])),
             static=True,
         )
-        goals = [np.vstack([p, p[:1]]) for polys in sc["goals"] for p in map(np.asarray, polys)]
+        polys = [np.asarray(p) for ps in sc["goals"] for p in ps]
+        goals = [_up(np.vstack([p, p[:1]])) for p in polys]
         rec.log("world/goals", rr.LineStrips2D(goals, colors=[0, 200, 0]), static=True)
         x0, y0, x1, y1 = sc["bounds"]
         rec.log(
@@ -111,11 +120,11 @@ class RerunLog:
         outline = np.asarray(info["outline"], dtype=float).reshape(-1, 4)
         body = np.hstack([_place(pose, outline[:, :2]), _place(pose, outline[:, 2:])])
         rec.log(f"{base}/body", rr.LineStrips2D(_strips(body), colors=color))
-        rec.log(f"{base}/pose", rr.Points2D([pose[:2]], colors=color, radii=0.02))
+        rec.log(f"{base}/pose", rr.Points2D(_up(pose[:2]), colors=color, radii=0.02))
         trail = self.trails.setdefault(robot, [])
         trail.append([float(pose[0]), float(pose[1])])
         if len(trail) % TRAIL_EVERY == 1:
-            rec.log(f"{base}/trail", rr.LineStrips2D([trail], colors=color, radii=0.01))
+            rec.log(f"{base}/trail", rr.LineStrips2D([_up(trail)], colors=color, radii=0.01))
         for iface, index, body in bundle["devices"]:
             if iface == "ranger":
                 self._rays(f"{base}/ranger{index}", pose, info["rangers"].get(str(index)), body)
@@ -152,9 +161,10 @@ class RerunLog:
         start = _place(pose, r[:, :2])
         head = pose[2] + r[:, 2]
         end = start + np.column_stack([np.cos(head), np.sin(head)]) * ranges[:, None]
-        self.rec.log(path, rr.LineStrips2D(np.stack([start, end], axis=1), radii=0.003))
+        strips = np.stack([_up(start), _up(end)], axis=1)
+        self.rec.log(path, rr.LineStrips2D(strips, radii=0.003))
         hit = ranges < r[:, 3] - 1e-6
-        self.rec.log(f"{path}/hits", rr.Points2D(end[hit], radii=0.015, colors=[255, 60, 0]))
+        self.rec.log(f"{path}/hits", rr.Points2D(_up(end[hit]), radii=0.015, colors=[255, 60, 0]))
 
     def _blobs(self, path: str, body: dict) -> None:
         import rerun as rr
@@ -243,6 +253,40 @@ def watch(
     return log.steps
 
 
+def serve_web(rec, web_port: int, grpc_port: int) -> str:
+    """Rerun's web viewer and its gRPC server on 127.0.0.1 only (the SDK's own servers bind
+    every interface), as a ``rerun`` subprocess that ends with this one; ``rec`` streams to it.
+    Returns the address to open."""
+    import atexit
+    import subprocess
+
+    for port in (web_port, grpc_port):
+        if _in_use(port):
+            raise ViewError(f"127.0.0.1:{port} is in use (give --web-port / --grpc-port)")
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "rerun", "--serve-web", "--bind", "127.0.0.1", "--port",
+         str(grpc_port), "--web-viewer-port", str(web_port), "--hide-welcome-screen"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        env={**os.environ, "RERUN_ANALYTICS": "false"},
+    )  # fmt: skip
+    atexit.register(proc.terminate)
+    deadline = time.monotonic() + 20
+    while not (_in_use(grpc_port) and _in_use(web_port)):
+        if proc.poll() is not None or time.monotonic() > deadline:
+            raise ViewError("Rerun's web viewer did not start (is rerun-sdk installed?)")
+        time.sleep(0.1)
+    grpc = f"rerun+http://127.0.0.1:{grpc_port}/proxy"
+    rec.connect_grpc(grpc)
+    return f"http://127.0.0.1:{web_port}/?url={grpc}"
+
+
+def _in_use(port: int) -> bool:
+    import socket
+
+    with socket.socket() as s:
+        return s.connect_ex(("127.0.0.1", port)) == 0
+
+
 def main(args: argparse.Namespace) -> int:
     import rerun as rr
 
@@ -254,12 +298,12 @@ def main(args: argparse.Namespace) -> int:
             return EXIT_USER_ERROR
         rec.save(str(out))
     elif args.web:
-        uri = rec.serve_grpc()
-        rr.serve_web_viewer(web_port=args.web_port, open_browser=False, connect_to=uri)
-        print(
-            f"zenstage view: open http://127.0.0.1:{args.web_port}/ (Rerun's web viewer)",
-            flush=True,
-        )
+        try:
+            url = serve_web(rec, args.web_port, args.grpc_port)
+        except ViewError as e:
+            print(f"zenstage view: {e}", file=sys.stderr)
+            return EXIT_USER_ERROR
+        print(f"zenstage view: open {url} (Rerun's web viewer)", flush=True)
     elif os.environ.get("DISPLAY") or sys.platform == "darwin":
         rec.spawn()
     else:
