@@ -84,3 +84,37 @@ def test_view_without_a_server_is_one_line(tmp_path):
                 "--timeout", "1")  # fmt: skip
     assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
     assert "tcp/127.0.0.1:9" in r.stderr
+
+
+def test_view_of_a_replayed_recording(server, tmp_path):
+    import threading
+
+    from serverfix import free_port
+    from zenstage.tools import recording
+
+    srv = server(str(WORLDS / "s1.world"), "--quit-time", "4")
+    mcap = tmp_path / "run.mcap"
+    stop, ready, res = threading.Event(), threading.Event(), {}
+    t = threading.Thread(
+        target=lambda: res.update(recording.record(srv.endpoint, mcap, stop=stop, ready=ready)),
+        daemon=True,
+    )
+    t.start()
+    assert ready.wait(10)
+    assert run_cli("run", "client/examples/wander.py", "--connect", srv.endpoint).returncode == 0
+    t.join(30)
+    ep = f"tcp/127.0.0.1:{free_port()}"
+    import subprocess
+    import sys
+
+    player = subprocess.Popen(
+        [sys.executable, "-m", "zenstage.tools.cli", "replay", str(mcap), "--listen", ep,
+         "--speedup", "10", "--wait", "30"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    out = tmp_path / "replayed.rrd"
+    r = run_cli("view", "--connect", ep, "--save", str(out), "--duration", "8", timeout=60)
+    player.communicate(timeout=60)
+    assert r.returncode == 0 and player.returncode == 0, r.stderr
+    rows, _ = _read(out)
+    assert rows["/world/walls"] == 1 and rows["/world/robots/r0/pose"] == 40, rows

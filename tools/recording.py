@@ -34,6 +34,8 @@ ENCODING = "msgpack"
 #: what a recording says it holds (MCAP header profile)
 PROFILE = "zenstage"
 NS = 1_000_000_000
+#: the attachment holding the server's ``sim/req/scene`` answer, which a replay answers again
+SCENE_ATTACHMENT = "scene"
 
 
 class RecordingError(ValueError):
@@ -50,6 +52,15 @@ def _sim_ns(payload: bytes, last: int) -> tuple[int, bool]:
     t = clock.get("time")
     ns = int(round(float(t) * NS)) if isinstance(t, int | float) else last
     return ns, bool(clock.get("done", False))
+
+
+def _scene(session, prefix: str | None) -> bytes | None:
+    """The server's scene (walls, goals, outlines) as it answers ``sim/req/scene``, if it does."""
+    key = wire.sim_request_key(prefix or "*", wire.SIM_SCENE)
+    for reply in session.get(key, payload=wire.pack({}), timeout=5.0):
+        if reply.ok is not None:
+            return reply.ok.payload.to_bytes()
+    return None
 
 
 def record(
@@ -112,6 +123,11 @@ def record(
                 state["done"] = True
 
     sub = session.declare_subscriber(f"{prefix}/**" if prefix else "**", on_sample)
+    scene = _scene(session, prefix)
+    if scene is not None:  # what a viewer of the replay draws once (sim/req/scene)
+        now = time.time_ns()
+        with lock:
+            writer.add_attachment(now, now, SCENE_ATTACHMENT, ENCODING, scene)
     if ready is not None:
         ready.set()
     t0 = time.monotonic()
@@ -131,11 +147,12 @@ def record(
     return {**counts, "sim_time_s": state["sim_ns"] / NS}
 
 
-def read(path: Path) -> list[tuple[str, int, bytes]]:
-    """Every message of a recording as (key, sim time ns, payload), in file order.
+def read(path: Path, attachments: dict | None = None) -> list[tuple[str, int, bytes]]:
+    """Every message of a recording as (key, sim time ns, payload), in file order; its
+    attachments (name -> bytes) into ``attachments`` if given.
 
     Read front to back (no index needed), so a recording cut short says where it broke."""
-    from mcap.records import Channel, Footer, Message
+    from mcap.records import Attachment, Channel, Footer, Message
     from mcap.stream_reader import StreamReader
 
     if not path.exists():
@@ -150,6 +167,8 @@ def read(path: Path) -> list[tuple[str, int, bytes]]:
                     topics[rec.id] = rec.topic
                 elif isinstance(rec, Message):
                     out.append((topics[rec.channel_id], rec.publish_time, rec.data))
+                elif isinstance(rec, Attachment) and attachments is not None:
+                    attachments[rec.name] = rec.data
                 elif isinstance(rec, Footer):
                     complete = True
     except Exception as e:  # the mcap reader's errors for cut or garbled bytes vary
@@ -182,7 +201,8 @@ def replay(
     """Publish a recording's samples again under their keys, paced by sim time."""
     import zenoh
 
-    msgs = read(path)
+    extra: dict[str, bytes] = {}
+    msgs = read(path, extra)
     zconfig.check_endpoint(listen, "listen")
     cfg = zconfig.config("router", listen=[listen], file=zenoh_config)
     try:
@@ -196,6 +216,12 @@ def replay(
                 pubs[key] = session.declare_publisher(
                     key, congestion_control=zenoh.CongestionControl.BLOCK
                 )
+        scene = extra.get(SCENE_ATTACHMENT)
+        if scene is not None:  # a viewer asks for the scene first, as of a live server
+            prefix = wire.unpack(scene, "scene").get("prefix", "*")
+            answer = session.declare_queryable(  # noqa: F841 (kept: undeclared when dropped)
+                wire.sim_request_key(prefix, wire.SIM_SCENE), lambda q: q.reply(q.key_expr, scene)
+            )
         log(f"zenstage replay: {path} ({len(msgs)} messages, {len(pubs)} keys) on {listen}")
         deadline = time.monotonic() + wait
         while wait > 0 and time.monotonic() < deadline:
