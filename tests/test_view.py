@@ -6,7 +6,7 @@ from collections import Counter
 
 import numpy as np
 import pytest
-from conftest import WORLDS, run_cli
+from conftest import ROOT, WORLDS, run_cli
 from serverfix import server_fixture  # noqa: F401
 from zenstage.proxies import wire
 from zenstage.server import world as world_mod
@@ -118,3 +118,36 @@ def test_view_of_a_replayed_recording(server, tmp_path):
     assert r.returncode == 0 and player.returncode == 0, r.stderr
     rows, _ = _read(out)
     assert rows["/world/walls"] == 1 and rows["/world/robots/r0/pose"] == 40, rows
+
+
+def test_the_controllers_mind_is_logged_every_cycle(tmp_path):
+    from zenstage.client.stl import mindview
+    from zenstage.client.stl import run as stl_run
+    from zenstage.proxies import PlayerClient
+    from zenstage.server.inprocess import InProcessTransport
+
+    w = world_mod.load(str(WORLDS / "s1.world"), 1)
+    client = PlayerClient(transport=InProcessTransport(w), robot="r0")
+    out = tmp_path / "mind.rrd"
+    rec = mindview.open_stream("s1", None, str(out))
+    mind = mindview.MindLog(rec, "r0")
+    lines = tmp_path / "run.jsonl"
+    try:
+        o = stl_run.run(ROOT / "genomes" / "epuck-evolved.txt", "pioneer", client=client,
+                        seed=1, max_cycles=STEPS, trace=mind, log=lines)  # fmt: skip
+    finally:
+        client.close()
+    rec.flush()
+    rec.disconnect()
+    assert o.cycles == STEPS == mind.cycles
+    rows, last = _read(out)
+    for field in ("antigen", "antibody", "reward", "wheels/left", "wheels/right",
+                  "concentrations", "P"):  # fmt: skip
+        assert rows[f"/mind/r0/{field}"] == STEPS, field
+    assert 1 <= rows["/mind/r0/choices"] <= STEPS
+    # the last cycle's concentrations are the network's, as --log wrote them
+    import json
+
+    final = json.loads(lines.read_text().splitlines()[-1])
+    bars = last["/mind/r0/concentrations"].column("BarChart:values")[-1].as_py()[0]["buffer"]
+    assert np.allclose(bars, final["c"], atol=1e-4)

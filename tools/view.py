@@ -197,6 +197,31 @@ def _scene(session, prefix: str | None, timeout: float) -> tuple[str, dict]:
         time.sleep(0.2)
 
 
+def _open(connect: str, timeout: float, zenoh_config: str | None):
+    import zenoh
+
+    zconfig.check_endpoint(connect)
+    cfg = zconfig.config("client", connect=[connect], file=zenoh_config)
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            return zenoh.open(cfg)
+        except Exception:
+            if time.monotonic() >= deadline:
+                why = "is zenstage serve running?"
+                raise ViewError(f"cannot connect to {connect} ({why})") from None
+            time.sleep(0.1)
+
+
+def discover(connect: str, timeout: float = 10.0, zenoh_config: str | None = None) -> str:
+    """The prefix of the first server (or replay) that answers at ``connect``."""
+    session = _open(connect, timeout, zenoh_config)
+    try:
+        return _scene(session, None, timeout)[0]
+    finally:
+        session.close()
+
+
 def watch(
     connect: str,
     log: RerunLog,
@@ -209,21 +234,8 @@ def watch(
 ) -> int:
     """Log a server's world until ``stop`` (or ``duration`` s); returns the steps logged.
     ``on_ready(prefix)`` is called once the scene is logged and the bundles are subscribed."""
-    import zenoh
-
-    zconfig.check_endpoint(connect)
-    cfg = zconfig.config("client", connect=[connect], file=zenoh_config)
     stop = stop or threading.Event()
-    deadline = time.monotonic() + timeout
-    while True:
-        try:
-            session = zenoh.open(cfg)
-            break
-        except Exception:
-            if time.monotonic() >= deadline:
-                why = "is zenstage serve running?"
-                raise ViewError(f"cannot connect to {connect} ({why})") from None
-            time.sleep(0.1)
+    session = _open(connect, timeout, zenoh_config)
     lock = threading.Lock()
     try:
         prefix, sc = _scene(session, prefix, timeout)
@@ -290,7 +302,15 @@ def _in_use(port: int) -> bool:
 def main(args: argparse.Namespace) -> int:
     import rerun as rr
 
-    rec = rr.RecordingStream("zenstage")
+    from ..client.stl.mindview import recording_id
+
+    try:
+        prefix = args.name or discover(args.connect, args.timeout, args.zenoh_config)
+    except (ViewError, zconfig.ConfigError) as e:
+        print(f"zenstage view: {e}", file=sys.stderr)
+        return EXIT_USER_ERROR
+    # the world and the controller's mind (zenstage run stl --view) share one recording
+    rec = rr.RecordingStream("zenstage", recording_id=recording_id(prefix))
     if args.save:
         out = Path(args.save)
         if not out.parent.exists():
@@ -317,7 +337,7 @@ def main(args: argparse.Namespace) -> int:
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     try:
         n = watch(
-            args.connect, RerunLog(rec, args.robot), args.name, stop, args.timeout,
+            args.connect, RerunLog(rec, args.robot), prefix, stop, args.timeout,
             args.zenoh_config, args.duration,
             lambda p: print(f"zenstage view: watching {p} on {args.connect}", flush=True),
         )  # fmt: skip

@@ -54,6 +54,7 @@ class Cycle(NamedTuple):
     wheels: tuple[float, float]  # (L, R) psi/s as executed
     reward: float  # block 7's reward for the previous cycle's behaviour
     match: float  # set i's reinforcement score for antigen j when it was chosen (0..100)
+    net: Network  # the network after this cycle's choice (P, concentrations c), not a copy
 
 
 class Robot(Protocol):
@@ -222,7 +223,7 @@ def run(
         if log is not None:
             log.write(_log_line(cycles, sensors, j, i, wheels, r, net))
         if trace is not None:
-            trace(Cycle(sensors, blob, j, i, b, wheels, r, net.scores[i][j]))
+            trace(Cycle(sensors, blob, j, i, b, wheels, r, net.scores[i][j], net))
         prev = (sensors, blob, j, i, wheels)
         cycles += 1
         cpu += clock() - t0

@@ -62,6 +62,13 @@ def _parser() -> argparse.ArgumentParser:
         "--params", help="a TOML file overriding client/stl/defaults.toml (none: the defaults)"
     )
     p.add_argument("--log", help="write one JSON line per control cycle to this file")
+    p.add_argument(
+        "--view",
+        metavar="URL",
+        help="stream the controller's mind to a Rerun viewer (the gRPC URL zenstage view --web "
+        "prints; needs zenstage[view])",
+    )
+    p.add_argument("--save", metavar="FILE.rrd", help="write the controller's mind to a recording")
     return p
 
 
@@ -143,6 +150,17 @@ def main(args: argparse.Namespace) -> int:
             print(f"zenstage run stl: {e.GetErrorStr()}", file=sys.stderr)
             return EXIT_USER_ERROR
         stack.callback(client.close)
+        trace = None
+        if opts.view or opts.save:
+            try:
+                from . import mindview
+            except ImportError:
+                print("zenstage run stl: --view/--save need Rerun: pip install 'zenstage[view]'",
+                      file=sys.stderr)  # fmt: skip
+                return EXIT_USER_ERROR
+            rec = mindview.open_stream(client.prefix, opts.view, opts.save)
+            stack.callback(rec.flush)
+            trace = mindview.MindLog(rec, client.robot)
         try:
             outcome = run(
                 g,
@@ -153,6 +171,7 @@ def main(args: argparse.Namespace) -> int:
                 params=p,
                 log=log,
                 max_cycles=int(getattr(args, "steps", 0) or 0),
+                trace=trace,
             )
         except PlatformError as e:
             print(f"zenstage run stl: {e}", file=sys.stderr)
