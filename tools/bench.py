@@ -46,6 +46,12 @@ def _run_loop(steps: int) -> dict:
     return bench_loop(steps)
 
 
+def _run_view(steps: int) -> dict:
+    from .loopbench import bench_view
+
+    return bench_view(steps)
+
+
 def _run_soak(steps: int) -> dict:
     from .loopbench import soak
 
@@ -88,6 +94,7 @@ BENCHMARKS = {
     "sensors": (_run_sensors, _print_sensors),
     "loop": (_run_loop, _print_fields),
     "soak": (_run_soak, _print_fields),
+    "view": (_run_view, _print_fields),
     "stl": (_run_stl, _print_fields),
     "evolve": (_run_evolve, _print_fields),
     "experiment": (_run_experiment, _print_fields),

@@ -208,6 +208,56 @@ def soak(n: int = 10, steps: int = 100_000) -> dict:
     }
 
 
+def _drive(ep: str, steps: int) -> float:
+    """Steps per second of one lockstep client driving r0 for ``steps`` steps."""
+    c = PlayerClient(connect=ep, robot="r0", timeout=10)
+    p = Position2dProxy(c)
+    for _ in range(50):
+        c.Read()
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        c.Read()
+        p.SetSpeed(0.2, 0.3)
+    rate = steps / (time.perf_counter() - t0)
+    c.close()
+    return rate
+
+
+def bench_view(steps: int = 0) -> dict:
+    """A lockstep S1 server's steps/s with ``zenstage view --save`` attached and without."""
+    steps = steps or 3000
+    world = str(WORLDS / "s1.world")
+    rates = {"without": [], "with": []}
+    with tempfile.TemporaryDirectory() as d:
+        for k in range(2):  # alternate, so drift on a noisy machine hits both alike
+            for viewed in (False, True):
+                with procs.server(world) as (ep, _p):
+                    viewer = None
+                    if viewed:
+                        viewer = subprocess.Popen(
+                            [sys.executable, "-m", "zenstage.tools.cli", "view", "--connect", ep,
+                             "--save", os.path.join(d, f"v{k}.rrd")],
+                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+                        )  # fmt: skip
+                        viewer.stdout.readline()  # "watching": subscribed
+                    try:
+                        rates["with" if viewed else "without"].append(_drive(ep, steps))
+                    finally:
+                        if viewer is not None:
+                            viewer.terminate()
+                            viewer.wait(30)
+    best = {k: max(v) for k, v in rates.items()}
+    ratio = best["with"] / best["without"]
+    return {
+        "benchmark": "view",
+        "steps": steps,
+        "steps_per_s_without_viewer": round(best["without"], 1),
+        "steps_per_s_with_viewer": round(best["with"], 1),
+        "with_vs_without": round(ratio, 3),
+        "target": {"min": 0.9, "met": ratio >= 0.9},
+    }
+
+
 def s1_episode(limit_steps: int = 9000) -> dict:
     """One 900 s S1 episode (or until the goal) with the Pioneer's sonar and blobfinder."""
     with procs.server(str(WORLDS / "s1.world")) as (ep, _p):
