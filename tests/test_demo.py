@@ -20,3 +20,22 @@ def test_demo_with_a_missing_genome_is_one_line(tmp_path):
     r = run_cli("demo", "--genome", str(tmp_path / "none.txt"), "-o", str(tmp_path / "x.png"))
     assert r.returncode == 2
     assert r.stderr.strip().endswith("none.txt: no such file") and r.stderr.count("\n") == 1
+
+
+def test_demo_records_the_world_and_the_mind(tmp_path):
+    import pytest
+
+    pytest.importorskip("rerun")
+    from collections import Counter
+
+    from rerun.chunk import RrdReader
+
+    rrd = tmp_path / "demo.rrd"
+    r = run_cli("demo", "--steps", "40", "-o", str(tmp_path / "t.png"), "--record", str(rrd),
+                timeout=120)  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    rows = Counter()
+    for ch in RrdReader(str(rrd)).stream():
+        rows[ch.entity_path] += ch.num_rows
+    assert rows["/world/walls"] == 1 and rows["/mind/r0/antigen"] == 40
+    assert rows["/world/robots/r0/pose"] >= 39  # the last step may end with the client

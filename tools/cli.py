@@ -381,6 +381,9 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--steps", type=int, default=0, help="stop after this many cycles (0: episode)")
     d.add_argument("--seed", type=int, default=1, help="seed of the world and the controller")
     d.add_argument("-o", "--output", default="demo-trail.png", help="the trail picture (PNG)")
+    d.add_argument(
+        "--record", metavar="FILE.rrd", help="also a Rerun recording of the world and the mind"
+    )
     d.set_defaults(func=cmd_demo)
 
     e = command("evolve", "the LTL phase: evolve e-puck behaviour sets (a GA)")

@@ -28,20 +28,33 @@ from .common import EXIT_RUN_ERROR, EXIT_USER_ERROR, GENOME, WORLDS
 
 
 def run(
-    world: str, genome: str, mode: str, steps: int, seed: int, out: str, robot: str = "r0"
+    world: str,
+    genome: str,
+    mode: str,
+    steps: int,
+    seed: int,
+    out: str,
+    robot: str = "r0",
+    record: str | None = None,
 ) -> dict:
-    """Serve ``world`` in a subprocess, run the STL Pioneer against it, draw the trail."""
+    """Serve ``world`` in a subprocess, run the STL Pioneer against it, draw the trail;
+    ``record``: also a Rerun recording (.rrd) of the world and the controller's mind."""
     trail = PoseTrail()
     with procs.server(world, "--seed", str(seed)) as (endpoint, _proc):
+        trace, stop_view = trail, None
+        if record:
+            trace, stop_view = _recorded(endpoint, record, robot, trail)
         client = PlayerClient(connect=endpoint, robot=robot)
         try:
             t0 = time.perf_counter()
             outcome = stl_run.run(
-                genome, "pioneer", mode, client=client, seed=seed, max_cycles=steps, trace=trail
+                genome, "pioneer", mode, client=client, seed=seed, max_cycles=steps, trace=trace
             )
             wall = time.perf_counter() - t0
         finally:
             client.close()
+            if stop_view is not None:
+                stop_view()
     w = world_mod.load(world, seed)
     poses = np.array(trail.poses) if trail.poses else np.array([w.poses[0]])
     w.set_pose(robot, *poses[-1])  # draw the robot where it ended
@@ -51,6 +64,40 @@ def run(
     )
     picture(w, poses[:, :2], out, title)
     return {"world": world, "outcome": outcome, "wall_s": wall, "picture": out}
+
+
+def _recorded(endpoint: str, path: str, robot: str, trail: PoseTrail):
+    """A trace that keeps the trail and logs the mind, and a view of the world, both into the
+    Rerun recording ``path``; returns (trace, stop)."""
+    import threading
+
+    from ..client.stl.mindview import MindLog, open_stream
+    from . import view
+
+    prefix = view.discover(endpoint)
+    rec = open_stream(prefix, None, path)
+    mind = MindLog(rec, robot)
+    stop, ready = threading.Event(), threading.Event()
+    t = threading.Thread(
+        target=view.watch,
+        args=(endpoint, view.RerunLog(rec), prefix, stop),
+        kwargs={"on_ready": lambda _p: ready.set()},
+        daemon=True,
+    )
+    t.start()
+    ready.wait(10)
+
+    def trace(c) -> None:
+        trail(c)
+        mind(c)
+
+    def finish() -> None:
+        time.sleep(0.2)  # the last bundles
+        stop.set()
+        t.join(10)
+        rec.flush()
+
+    return trace, finish
 
 
 def picture(w: world_mod.World, trail: np.ndarray, out: str, title: str) -> None:
@@ -91,7 +138,10 @@ def main(args: argparse.Namespace) -> int:
             f"(this world has {len(w.robots)} robots, {len(w.blobfinders)} blobfinders)"
         )
     try:
-        res = run(world, genome, args.mode, args.steps, args.seed, args.output)
+        res = run(
+            world, genome, args.mode, args.steps, args.seed, args.output,
+            record=getattr(args, "record", None),
+        )  # fmt: skip
     except (genome_mod.GenomeError, procs.ServerStartError, PlatformError) as e:
         return _fail(str(e))
     except PlayerError as e:
@@ -103,4 +153,6 @@ def main(args: argparse.Namespace) -> int:
         f"{Path(genome).name}, {o.cycles} cycles in {res['wall_s']:.1f} s wall, over Zenoh)"
     )
     print(f"demo: wrote {res['picture']}")
+    if getattr(args, "record", None):
+        print(f"demo: wrote {args.record} (rerun {args.record} opens it)")
     return 0
