@@ -202,6 +202,24 @@ def _sensor_case(spec: dict) -> dict:
     }
 
 
+def startup_s(caster: str, runs: int = 3) -> float:
+    """Best wall time of a fresh process that loads S1 with ``caster`` and steps once (the
+    compiled caster's machine code comes from numba's cache after a machine's first run)."""
+    import subprocess
+    import sys
+
+    code = (
+        "from zenstage.server import world as wm; "
+        f"w = wm.load({str(WORLDS / 's1.world')!r}, 0, caster={caster!r}); w.step()"
+    )
+    best = float("inf")
+    for _ in range(runs):
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-c", code], check=True)
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
 def bench_sensors(steps: int = 0) -> dict:
     """One Pioneer (sonar + blobfinder) in S1, and 1..1000 sonar-only Pioneers in an arena."""
     specs = []
@@ -222,6 +240,13 @@ def bench_sensors(steps: int = 0) -> dict:
         with ctx.Pool(1) as pool:
             cases.append(pool.apply(_sensor_case, (spec,)))
     out = {"benchmark": "sensors", "interval_sim_s": 0.1, "cases": cases}
+    startup_s("compiled", 1)  # fills numba's cache if this is the machine's first run
+    numpy_s, compiled_s = startup_s("numpy"), startup_s("compiled")
+    out["startup"] = {
+        "numpy_caster_s": round(numpy_s, 2),
+        "compiled_caster_s": round(compiled_s, 2),
+        "compiled_extra_s": round(compiled_s - numpy_s, 2),
+    }
     s1c, big, cave = cases[0], cases[-2], cases[-1]
     out["targets"] = {
         "s1_pioneer_x_real_time": {"min": 3000, "got": s1c["x_real_time"]},
@@ -230,5 +255,6 @@ def bench_sensors(steps: int = 0) -> dict:
         "1000_peak_rss_mb": {"max": 1024, "got": big["peak_rss_mb"]},
         "cave_100_laser_pioneers_x_real_time": {"min": 10, "got": cave["x_real_time"]},
         "cave_peak_rss_mb": {"max": 400, "got": cave["peak_rss_mb"]},
+        "startup_compiled_extra_s": {"max": 2.0, "got": out["startup"]["compiled_extra_s"]},
     }
     return out
