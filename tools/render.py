@@ -230,3 +230,59 @@ def render(
         draw_camera_insets(fig, world)
     fig.savefig(out, dpi=dpi)
     plt.close(fig)
+
+
+class Background:
+    """A world's static picture, drawn once, as an RGB array; :meth:`frame` adds the robots.
+
+    For ``render_mode="rgb_array"`` (the Gymnasium environment): matplotlib draws the walls,
+    floorplans and goals once, OpenCV the robots each frame (a few polygons on a copy).
+    """
+
+    def __init__(self, world: World, px_per_m: float = 40.0, max_px: int = 800) -> None:
+        x0, y0, x1, y1 = world.bounds()
+        pad = 0.03 * max(x1 - x0, y1 - y0, 1.0)
+        self.box = (x0 - pad, y0 - pad, x1 + pad, y1 + pad)
+        w_m, h_m = self.box[2] - self.box[0], self.box[3] - self.box[1]
+        self.scale = min(px_per_m, max_px / max(w_m, h_m))
+        wpx, hpx = max(int(round(w_m * self.scale)), 8), max(int(round(h_m * self.scale)), 8)
+        dpi = 100
+        fig = plt.figure(figsize=(wpx / dpi, hpx / dpi), dpi=dpi)
+        ax = fig.add_axes((0, 0, 1, 1))
+        draw_world(ax, world, robots=False)
+        ax.set_xlim(self.box[0], self.box[2])
+        ax.set_ylim(self.box[1], self.box[3])
+        ax.set_axis_off()
+        fig.canvas.draw()
+        self.image = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
+        plt.close(fig)
+        static, templates = world.scene.ray_segments()
+        self._outlines = {
+            r.name: templates.edges[templates.slot == r.slot] for r in world.positions
+        }
+
+    def to_px(self, pts: np.ndarray) -> np.ndarray:
+        h, w = self.image.shape[:2]
+        sx = w / (self.box[2] - self.box[0])
+        sy = h / (self.box[3] - self.box[1])
+        px = np.column_stack([(pts[:, 0] - self.box[0]) * sx, h - (pts[:, 1] - self.box[1]) * sy])
+        return np.round(px).astype(np.int32)
+
+    def frame(self, world: World) -> np.ndarray:
+        """The background with every robot drawn where it is now (H x W x 3, uint8)."""
+        import cv2
+
+        img = self.image.copy()
+        for r in world.positions:
+            edges = self._outlines.get(r.name)
+            if edges is None or not len(edges):
+                continue
+            pose = tuple(world.poses[r.slot])
+            a = self.to_px(geometry.transform_points(edges[:, :2], pose))
+            b = self.to_px(geometry.transform_points(edges[:, 2:], pose))
+            color = tuple(int(255 * c) for c in r.color[:3])
+            for p, q in zip(a, b, strict=True):
+                cv2.line(img, tuple(map(int, p)), tuple(map(int, q)), color, 2, cv2.LINE_AA)
+            nose = self.to_px(geometry.transform_points(np.array([[0.0, 0.0], [0.25, 0.0]]), pose))
+            cv2.line(img, tuple(map(int, nose[0])), tuple(map(int, nose[1])), (0, 0, 0), 1)
+        return img

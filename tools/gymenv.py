@@ -1,0 +1,410 @@
+"""zenstage as a Gymnasium environment (``zenstage/Navigate-v0``) and a PettingZoo ParallelEnv.
+
+    env = gymnasium.make("zenstage.tools.gymenv:zenstage/Navigate-v0", world="worlds/s1.world")
+    # or: import zenstage.tools.gymenv; gymnasium.make("zenstage/Navigate-v0", ...)
+    obs, info = env.reset(seed=1)
+    obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+
+Built on the client library, so the observations are the ones a Player controller reads:
+in-process by default (the world steps in this process, no Zenoh), or ``connect=ENDPOINT`` to
+drive a robot of a running ``zenstage serve`` over Zenoh, with the same observations from the
+same seed and actions.
+
+- **Observations** (a ``Dict``): ``ranger<i>`` (each ranger's readings, bounded by its range
+  or its raw-value table), ``blob`` (seen, largest blob's x in [-1, 1], its area as a share of
+  the image; zeros without a blobfinder), ``pose`` (x, y within the world's bounds, heading in
+  [-pi, pi]) and ``stall``.
+- **Actions**: ``Box([-1, -1], [1, 1])``, normalised (v, omega) mapped to the position model's
+  ``velocity_bounds``. Out-of-space actions are clipped, with a warning once.
+- **Reward**: progress along the shortest free-space route to the goal (the GA's route,
+  ``tools/route.py``; m nearer the goal this step) minus ``collision_penalty`` per collision;
+  ``terminated`` at the goal, ``truncated`` at ``quit_time``.
+- ``reset(seed=...)`` re-places the world from the seed (S3's ``place_random`` included);
+  ``render_mode="rgb_array"`` returns the top-down picture (the static background drawn once).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from ..proxies import (
+    BlobfinderProxy,
+    PlayerClient,
+    PlayerError,
+    Position2dProxy,
+    RangerProxy,
+    SimulationProxy,
+)
+from ..server import world as world_mod
+from ..server.inprocess import InProcessTransport
+from .route import Route
+
+try:  # PettingZoo is optional beside Gymnasium (both in zenstage[gym])
+    from pettingzoo import ParallelEnv
+except ImportError:  # pragma: no cover
+    ParallelEnv = object
+
+ENV_ID = "zenstage/Navigate-v0"
+#: Chosen: the reward's default penalty per counted collision (in metres of route progress)
+COLLISION_PENALTY = 0.5
+
+
+class EnvError(ValueError):
+    """A world or robot the environment cannot be built on: one line."""
+
+
+def register_envs() -> None:
+    """Register ``zenstage/Navigate-v0`` (importing this module does; Gymnasium 1.x no longer
+    loads plugins from entry points, so ``gymnasium.make("zenstage.tools.gymenv:...")`` or an
+    import comes first)."""
+    if ENV_ID not in gym.registry:
+        gym.register(ENV_ID, entry_point="zenstage.tools.gymenv:NavigateEnv")
+
+
+class NavigateEnv(gym.Env):
+    """One robot of a world file, rewarded for getting nearer the goal along the free space."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(
+        self,
+        world: str | Path = "worlds/s1.world",
+        robot: str | None = None,
+        connect: str | None = None,
+        collision_penalty: float = COLLISION_PENALTY,
+        render_mode: str | None = None,
+        timeout: float = 10.0,
+    ) -> None:
+        path = Path(world)
+        if not path.is_file():
+            raise EnvError(f"{path}: no such world file")
+        if render_mode not in (None, "rgb_array"):
+            raise EnvError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.render_mode = render_mode
+        self.world_path = str(path)
+        self.local = world_mod.load(self.world_path, 0)  # bounds, the route, the picture
+        if robot is None:
+            robot = next(iter(self.local.robots), None)
+        if robot not in self.local.robots:
+            known = ", ".join(self.local.robots) or "none"
+            raise EnvError(f"{path}: no robot {robot!r} (robots: {known})")
+        self.robot = robot
+        try:
+            self.route = Route(self.local)
+        except ValueError as e:
+            raise EnvError(f"{path}: the navigation reward needs a goal zone ({e})") from None
+        self.collision_penalty = float(collision_penalty)
+        self.connect = connect
+        if connect is None:
+            self.client = PlayerClient(transport=InProcessTransport(self.local), robot=robot)
+        else:
+            try:
+                self.client = PlayerClient(connect=connect, robot=robot, timeout=timeout)
+            except PlayerError as e:
+                raise EnvError(e.GetErrorStr()) from None
+        c = self.client
+        self.position = Position2dProxy(c, 0)
+        self.sim = SimulationProxy(c)
+        have = {(d.interface, d.index) for d in c.GetDeviceList()}
+        self.rangers = [RangerProxy(c, i) for iface, i in sorted(have) if iface == "ranger"]
+        self.blobfinder = BlobfinderProxy(c, 0) if ("blobfinder", 0) in have else None
+        m = self.local.robots[robot]
+        vb = m.velocity_bounds
+        self._v = (float(vb[0]), float(vb[1]))
+        self._w = (float(vb[6]), float(vb[7]))
+        self.action_space = spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
+        self.observation_space = self._obs_space()
+        self._warned = False
+        self._background = None
+        self._last_left = 0.0
+        self._collisions = 0
+
+    # -- spaces -----------------------------------------------------------------------------
+    def _obs_space(self) -> spaces.Dict:
+        x0, y0, x1, y1 = self.local.bounds()
+        pad = 1.0  # a robot pushed to the edge of the drawing stays inside the box
+        d: dict[str, spaces.Space] = {}
+        for k, rp in enumerate(self.rangers):
+            rp.RequestGeom()
+            rp.RequestConfigure()
+            n = len(self.local.ranger_reading(self._ranger_model(k)).ranges)
+            d[f"ranger{k}"] = spaces.Box(0.0, self._ranger_high(k), (n,), dtype=np.float32)
+        d["blob"] = spaces.Box(
+            np.array([0.0, -1.0, 0.0], np.float32), np.array([1.0, 1.0, 1.0], np.float32)
+        )
+        d["pose"] = spaces.Box(
+            np.array([x0 - pad, y0 - pad, -math.pi], np.float32),
+            np.array([x1 + pad, y1 + pad, math.pi], np.float32),
+        )
+        d["stall"] = spaces.Discrete(2)
+        return spaces.Dict(d)
+
+    def _ranger_model(self, k: int):
+        return self.local.by_name[f"{self.robot}.ranger:{k}"]
+
+    def _ranger_high(self, k: int) -> float:
+        m = self._ranger_model(k)
+        high = 0.0
+        for s in m.sensors:  # a raw-value table's largest value, else the longest range
+            top = float(np.max(s.lookup[:, 1]) * (1.0 + 3.0 * np.max(s.lookup[:, 2])) * 1.1) \
+                if s.lookup is not None else float(s.range_max)  # fmt: skip
+            high = max(high, top)
+        return high
+
+    # -- gymnasium API ----------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        s = int(seed) if seed is not None else int(self.np_random.integers(0, 2**31 - 1))
+        self.sim.Reset(s)
+        if self.connect is not None:
+            self.local.reset(s)  # the same layout here, for the route and the picture
+        self.route = Route(self.local)
+        self._background = None
+        self.client.Read()
+        obs = self._obs()
+        x, y = float(obs["pose"][0]), float(obs["pose"][1])
+        self._last_left = self.route.remaining(x, y)
+        self._collisions = self._episode_collisions()
+        return obs, self._info()
+
+    def step(self, action):
+        a = np.asarray(action, dtype=np.float64).reshape(-1)
+        if a.shape != (2,) or not np.all(np.isfinite(a)):
+            raise ValueError(f"an action is two finite numbers (v, omega), got {action!r}")
+        clipped = np.clip(a, -1.0, 1.0)
+        if not np.array_equal(clipped, a) and not self._warned:
+            warnings.warn(
+                f"zenstage: action {a.tolist()} outside [-1, 1]^2, clipped (warned once)",
+                stacklevel=2,
+            )
+            self._warned = True
+        v = _scale(clipped[0], *self._v)
+        w = _scale(clipped[1], *self._w)
+        self.position.SetSpeed(v, w)
+        self.client.Read()
+        obs = self._obs()
+        left = self.route.remaining(float(obs["pose"][0]), float(obs["pose"][1]))
+        hits = self._episode_collisions()
+        progress = (self._last_left - left) if math.isfinite(left + self._last_left) else 0.0
+        reward = progress - self.collision_penalty * (hits - self._collisions)
+        self._last_left, self._collisions = left, hits
+        status = self.client.episode.get("status")
+        return obs, float(reward), status == "goal", status == "timeout", self._info()
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        from . import render
+
+        if self.connect is not None:  # draw the robot where the server says it is
+            self.local.set_pose(self.robot, *self.sim.GetPose2d(self.robot))
+        if self._background is None:
+            self._background = render.Background(self.local)
+        return self._background.frame(self.local)
+
+    def close(self) -> None:
+        self.client.close()
+
+    # -- helpers ----------------------------------------------------------------------------
+    def _obs(self) -> dict:
+        out: dict = {}
+        for k, rp in enumerate(self.rangers):
+            box = self.observation_space[f"ranger{k}"]
+            r = np.asarray(rp.GetRanges(), dtype=np.float32)
+            out[f"ranger{k}"] = np.clip(r, box.low, box.high).astype(np.float32)
+        out["blob"] = self._blob()
+        p = self.position
+        a = math.remainder(p.GetYaw(), 2 * math.pi)
+        pb = self.observation_space["pose"]
+        out["pose"] = np.clip(np.array([p.GetXPos(), p.GetYPos(), a], np.float32), pb.low, pb.high)
+        out["stall"] = int(bool(p.GetStall()))
+        return out
+
+    def _blob(self) -> np.ndarray:
+        bf = self.blobfinder
+        if bf is None or bf.GetCount() == 0:
+            return np.zeros(3, np.float32)
+        best = max((bf.GetBlob(k) for k in range(bf.GetCount())), key=lambda b: b.area)
+        w, h = max(bf.GetWidth(), 1), max(bf.GetHeight(), 1)
+        x = 2.0 * best.x / w - 1.0
+        return np.array([1.0, np.clip(x, -1, 1), min(best.area / (w * h), 1.0)], np.float32)
+
+    def _episode_collisions(self) -> int:
+        return int(self.client.episode.get("collisions", {}).get(self.robot, 0))
+
+    def _info(self) -> dict:
+        return {
+            "time": self.client.time,
+            "route_left_m": self._last_left,
+            "collisions": self._collisions,
+            "episode": self.client.episode.get("status"),
+        }
+
+
+register_envs()
+
+
+def _scale(u: float, lo: float, hi: float) -> float:
+    """[-1, 1] -> [lo, hi], with 0 -> 0 when the bounds straddle 0 (stop means stop)."""
+    if lo < 0.0 < hi:
+        return float(u * (hi if u >= 0 else -lo))
+    return float(lo + (u + 1.0) * 0.5 * (hi - lo))
+
+
+def blob_summary(blobs, width: int, height: int) -> np.ndarray:
+    """(seen, the largest blob's x in [-1, 1], its area over the image's) of a blob list."""
+    if not blobs:
+        return np.zeros(3, np.float32)
+    best = max(blobs, key=lambda b: b.area)
+    w, h = max(width, 1), max(height, 1)
+    return np.array(
+        [1.0, np.clip(2.0 * best.x / w - 1.0, -1, 1), min(best.area / (w * h), 1.0)], np.float32
+    )
+
+
+class NavigateParallelEnv(ParallelEnv):
+    """PettingZoo's ``ParallelEnv`` for a world with several robots: one agent per robot.
+
+    Each agent has :class:`NavigateEnv`'s observation, action and reward (its own route
+    progress and collisions); the world steps once per ``step`` with every agent's action. An
+    agent leaves the episode when it reaches the goal (terminated); all leave at ``quit_time``
+    (truncated). In-process: the world steps here.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "name": "zenstage_navigate_v0"}
+
+    def __init__(
+        self,
+        world: str | Path = "worlds/duo.world",
+        collision_penalty: float = COLLISION_PENALTY,
+        render_mode: str | None = None,
+    ) -> None:
+        path = Path(world)
+        if not path.is_file():
+            raise EnvError(f"{path}: no such world file")
+        self.w = world_mod.load(str(path), 0)
+        self.render_mode = render_mode
+        self.possible_agents = list(self.w.robots)
+        self.agents: list[str] = []
+        self.collision_penalty = float(collision_penalty)
+        try:
+            self.route = Route(self.w)
+        except ValueError as e:
+            raise EnvError(f"{path}: the navigation reward needs a goal zone ({e})") from None
+        self._spaces = {a: self._space(a) for a in self.possible_agents}
+        self._act = spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
+        self._background = None
+        self._left: dict[str, float] = {}
+        self._hits: dict[str, int] = {}
+
+    def _rangers(self, robot: str):
+        return [m for m in self.w.rangers if m.name.startswith(f"{robot}.")]
+
+    def _space(self, robot: str) -> spaces.Dict:
+        x0, y0, x1, y1 = self.w.bounds()
+        d: dict[str, spaces.Space] = {}
+        for k, m in enumerate(self._rangers(robot)):
+            n = len(self.w.ranger_reading(m).ranges)
+            high = max(
+                float(np.max(s.lookup[:, 1]) * (1.0 + 3.0 * np.max(s.lookup[:, 2])) * 1.1)
+                if s.lookup is not None
+                else float(s.range_max)
+                for s in m.sensors
+            )
+            d[f"ranger{k}"] = spaces.Box(0.0, high, (n,), dtype=np.float32)
+        d["blob"] = spaces.Box(
+            np.array([0.0, -1.0, 0.0], np.float32), np.array([1.0, 1.0, 1.0], np.float32)
+        )
+        d["pose"] = spaces.Box(
+            np.array([x0 - 1, y0 - 1, -math.pi], np.float32),
+            np.array([x1 + 1, y1 + 1, math.pi], np.float32),
+        )
+        d["stall"] = spaces.Discrete(2)
+        return spaces.Dict(d)
+
+    def observation_space(self, agent: str) -> spaces.Dict:
+        return self._spaces[agent]
+
+    def action_space(self, agent: str) -> spaces.Box:
+        return self._act
+
+    def _obs(self, robot: str) -> dict:
+        w, sp = self.w, self._spaces[robot]
+        out: dict = {}
+        for k, m in enumerate(self._rangers(robot)):
+            box = sp[f"ranger{k}"]
+            out[f"ranger{k}"] = np.clip(
+                w.ranger_reading(m).ranges.astype(np.float32), box.low, box.high
+            )
+        bfs = [m for m in w.blobfinders if m.name.startswith(f"{robot}.")]
+        out["blob"] = (
+            blob_summary(w.blobs(bfs[0]), bfs[0].width, bfs[0].height)
+            if bfs
+            else (np.zeros(3, np.float32))
+        )
+        slot = w.robots[robot].slot
+        x, y, a = w.drive.est[slot]
+        pb = sp["pose"]
+        pose = np.array([x, y, math.remainder(a, 2 * math.pi)], np.float32)
+        out["pose"] = np.clip(pose, pb.low, pb.high)
+        out["stall"] = int(bool(w.drive.stall[slot]))
+        return out
+
+    def reset(self, seed: int | None = None, options: dict | None = None):
+        s = int(seed) if seed is not None else int(np.random.default_rng().integers(0, 2**31 - 1))
+        self.w.reset(s)
+        self.route = Route(self.w)
+        self._background = None
+        self.agents = list(self.possible_agents)
+        obs = {a: self._obs(a) for a in self.agents}
+        self._left = {a: self.route.remaining(*obs[a]["pose"][:2]) for a in self.agents}
+        self._hits = {a: 0 for a in self.agents}
+        return obs, {a: {} for a in self.agents}
+
+    def step(self, actions: dict):
+        w = self.w
+        for a in self.agents:
+            u = np.clip(np.asarray(actions.get(a, (0.0, 0.0)), dtype=float).reshape(2), -1, 1)
+            vb = w.robots[a].velocity_bounds
+            w.set_speed(a, _scale(u[0], vb[0], vb[1]), 0.0, _scale(u[1], vb[6], vb[7]))
+        w.step()
+        obs, rew, term, trunc, info = {}, {}, {}, {}, {}
+        timeout = w.episode.status == "timeout"
+        for a in self.agents:
+            o = self._obs(a)
+            left = self.route.remaining(float(o["pose"][0]), float(o["pose"][1]))
+            hits = int(w.drive.collisions[w.robots[a].slot])
+            prog = self._left[a] - left if math.isfinite(left + self._left[a]) else 0.0
+            rew[a] = float(prog - self.collision_penalty * (hits - self._hits[a]))
+            self._left[a], self._hits[a] = left, hits
+            obs[a] = o
+            term[a] = w.episode.status == "goal" and w.episode.robot == a
+            trunc[a] = timeout
+            info[a] = {"time": w.time, "route_left_m": left, "collisions": hits}
+        self.agents = [a for a in self.agents if not (term[a] or trunc[a])]
+        if w.episode.status == "goal":  # one robot's goal ends the world's episode for all
+            for a in self.agents:
+                trunc[a] = True
+            self.agents = []
+        return obs, rew, term, trunc, info
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        from . import render
+
+        if self._background is None:
+            self._background = render.Background(self.w)
+        return self._background.frame(self.w)
+
+    def close(self) -> None:
+        pass
+
+    def state(self) -> np.ndarray:
+        return self.w.poses.astype(np.float32).ravel()
