@@ -52,6 +52,12 @@ def _run_view(steps: int) -> dict:
     return bench_view(steps)
 
 
+def _run_gym(steps: int) -> dict:
+    from .loopbench import bench_gym
+
+    return bench_gym(steps)
+
+
 def _run_soak(steps: int) -> dict:
     from .loopbench import soak
 
@@ -95,6 +101,7 @@ BENCHMARKS = {
     "loop": (_run_loop, _print_fields),
     "soak": (_run_soak, _print_fields),
     "view": (_run_view, _print_fields),
+    "gym": (_run_gym, _print_fields),
     "stl": (_run_stl, _print_fields),
     "evolve": (_run_evolve, _print_fields),
     "experiment": (_run_experiment, _print_fields),

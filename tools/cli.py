@@ -478,7 +478,7 @@ def build_parser() -> argparse.ArgumentParser:
     b = command("bench", "benchmarks: figures and ratios against a baseline of the same run")
     b.add_argument(
         "what",
-        choices=["step", "sensors", "loop", "soak", "view", "stl", "evolve", "experiment"],
+        choices=["step", "sensors", "loop", "soak", "view", "gym", "stl", "evolve", "experiment"],
         help="what to measure",
     )
     b.add_argument("--json", action="store_true", help="print one JSON object")

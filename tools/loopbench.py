@@ -305,3 +305,55 @@ def bench_loop(steps: int = 0) -> dict:
             "s1_900s_episode_wall_s_max": 5.0,
         },
     }
+
+
+def bench_gym(steps: int = 0) -> dict:
+    """Environment steps per second of ``zenstage/Navigate-v0`` on the S1 Pioneer: single and
+    vectorised x2 (``AsyncVectorEnv``), in-process and over Zenoh."""
+    import gymnasium as gym
+    import numpy as np
+
+    from . import gymenv
+
+    steps = steps or 3000
+    s1 = str(WORLDS / "s1.world")
+    rng = np.random.default_rng(0)
+    acts = rng.uniform(-1, 1, (steps, 2)).astype(np.float32)
+
+    def single(env) -> float:
+        env.reset(seed=1)
+        t0 = time.perf_counter()
+        for a in acts:
+            _, _, term, trunc, _ = env.step(a)
+            if term or trunc:
+                env.reset(seed=1)
+        rate = steps / (time.perf_counter() - t0)
+        env.close()
+        return rate
+
+    def vector(makes) -> float:
+        envs = gym.vector.AsyncVectorEnv(makes)
+        envs.reset(seed=[1, 2])
+        n = steps // 2
+        t0 = time.perf_counter()
+        for k in range(n):
+            envs.step(np.stack([acts[k], acts[-k - 1]]))
+        rate = 2 * n / (time.perf_counter() - t0)
+        envs.close()
+        return rate
+
+    out: dict = {"benchmark": "gym", "steps": steps}
+    out["inprocess_single_steps_per_s"] = round(single(gymenv.NavigateEnv(s1, "r0")), 1)
+    out["inprocess_vector2_steps_per_s"] = round(
+        vector([lambda: gym.make(gymenv.ENV_ID, world=s1)] * 2), 1
+    )
+    with procs.server(s1) as (ep, _p):
+        out["zenoh_single_steps_per_s"] = round(single(gymenv.NavigateEnv(s1, "r0", ep)), 1)
+    with procs.server(s1) as (ep1, _p1), procs.server(s1) as (ep2, _p2):
+        makes = [lambda ep=ep: gym.make(gymenv.ENV_ID, world=s1, connect=ep) for ep in (ep1, ep2)]
+        out["zenoh_vector2_steps_per_s"] = round(vector(makes), 1)
+    out["target"] = {
+        "inprocess_single_min": 3000,
+        "met": out["inprocess_single_steps_per_s"] >= 3000,
+    }
+    return out
