@@ -315,8 +315,10 @@ SHIPPED = ROOT / "genomes" / "epuck-evolved.txt"
 def test_shipped_genome_records_its_command_and_version():
     text = SHIPPED.read_text()
     assert (
-        "# command: zenstage evolve --world worlds/training.world --populations 5 --size 10" in text
+        "# command: zenstage evolve --world worlds/training.world worlds/training-mirror.world "
+        "--populations 5 --size 10" in text
     )
+    assert "# fingerprint: {" in text
     assert "--mutation 0.05 --seed" in text
     assert "# zenstage " in text
     g = genome_mod.read(SHIPPED)
@@ -357,8 +359,8 @@ def _training_runs(genome: Path, seeds: range, mode: str = "idiotypic") -> list:
     return outs
 
 
-def test_shipped_genome_finishes_the_training_world_in_18_of_20_idiotypic_runs():
+def test_shipped_genome_finishes_the_training_world_in_20_of_20_idiotypic_runs():
     outs = _training_runs(SHIPPED, range(1, 21))
     goals = [o for o in outs if o.status == "goal"]
     times = sorted(round(o.task_time) for o in goals)
-    assert len(goals) >= 18, f"{len(goals)}/20 reached the goal (times {times})"
+    assert len(goals) >= 20, f"{len(goals)}/20 reached the goal (times {times})"
