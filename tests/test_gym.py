@@ -111,3 +111,19 @@ def test_pettingzoo_parallel_api_and_seed():
     duo = str(WORLDS / "duo.world")
     parallel_api_test(gymenv.NavigateParallelEnv(duo), num_cycles=200)
     parallel_seed_test(lambda: gymenv.NavigateParallelEnv(duo))
+
+
+def test_the_stl_controller_runs_through_the_environment():
+    from zenstage.client.examples.gym_stl_baseline import EnvPioneer
+    from zenstage.client.stl import loop
+    from zenstage.client.stl import params as params_mod
+    from zenstage.tools.common import GENOME
+
+    env = gymenv.NavigateEnv(S1, "r0")
+    env.reset(seed=1)
+    p = params_mod.load(None)
+    bot = EnvPioneer(env, p)
+    out = loop.run(bot, str(GENOME), p, "idiotypic", 1, max_cycles=200)
+    assert out.cycles == 200 and bot.steps == 201 and env.client.time == pytest.approx(20.0)
+    assert np.isfinite(bot.total)
+    env.close()
