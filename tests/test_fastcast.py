@@ -85,3 +85,29 @@ def test_compiled_caster_equals_the_numpy_reference(path):
     assert off == 0, f"{path.name}: {off} distances differ"
     assert ties <= 0.01 * TRIALS * RAYS * KINDS, f"{path.name}: {ties} ties named otherwise"
     assert hits > 0.05 * TRIALS * RAYS * KINDS  # the rays do meet walls
+
+
+def test_the_compiled_painter_paints_the_numpy_painters_images():
+    w = world_mod.load(str(ROOT / "worlds" / "training.world"), 1, caster="numpy")
+    cams = w.sensors.arrays["camera"]
+    fast = CompiledCaster(*w.scene.ray_segments(), len(w.positions))
+    rng = np.random.default_rng(3)
+    x0, y0, x1, y1 = w.bounds()
+    painted = 0
+    for _ in range(200):
+        poses = w.poses.copy()
+        poses[:, 0] = rng.uniform(x0, x1, len(poses))
+        poses[:, 1] = rng.uniform(y0, y1, len(poses))
+        poses[:, 2] = rng.uniform(-np.pi, np.pi, len(poses))
+        w.caster.update(poses)
+        fast.update(poses)
+        plan = cams.plan  # the numpy caster's fused plan; the compiled one casts plainly
+        cams.update(w.caster, poses)
+        ref = [im.copy() for im in cams.images]
+        cams.plan = None
+        cams.update(fast, poses)
+        cams.plan = plan
+        for a, b in zip(ref, cams.images, strict=True):
+            assert np.array_equal(a, b)
+            painted += int((a != cams._background[0]).any())
+    assert painted > 100  # most views show something

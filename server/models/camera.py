@@ -107,6 +107,7 @@ class CameraArray:
         self.length = np.array(length)
         self.cam = np.array(cam, dtype=np.int64)
         self.offset = np.array(offs)
+        self._cos: np.ndarray | None = None  # cos(offset), for the compiled painter
         self.z = np.array(zs)
         self.column = (
             np.concatenate([np.arange(m.width) for m in models]) if models else np.zeros(0)
@@ -162,12 +163,28 @@ class CameraArray:
             ri, si, t = caster.all_hits(Rays(ox, oy, ang, self.length, self.z, self.slot, CAMERA))
         self.last_rays = (ox, oy, ang)  # kept for drawing
         seg = caster.current
+        paint = self._paint_compiled if getattr(caster, "compiled", False) else self._paint
         first_ray = 0
         self.images = []
         for m, bg in zip(self.models, self._background, strict=True):
             lo, hi = np.searchsorted(ri, [first_ray, first_ray + m.width])
-            self.images.append(self._paint(m, bg, ri[lo:hi], si[lo:hi], t[lo:hi], seg))
+            self.images.append(paint(m, bg, ri[lo:hi], si[lo:hi], t[lo:hi], seg))
             first_ray += m.width
+
+    def _paint_compiled(self, m: CameraModel, background: np.ndarray, ri, si, t, seg):
+        """:meth:`_paint`'s image, painted by a compiled loop (``server/fastpaint.py``)."""
+        from ..fastpaint import paint
+
+        img = background.copy()
+        if len(ri) == 0:
+            return img
+        if self._cos is None:
+            self._cos = np.cos(self.offset)
+        rgb = np.round(seg.color[:, :3] * 255).astype(np.uint8)
+        fv = (m.height / 2.0) / math.tan(m.vfov / 2.0)
+        paint(img, ri, si, t, self._cos, self.z, seg.zmin, seg.zmax, rgb, self.column,
+              m.height, fv, math.tan(m.tilt), float(m.range_min))  # fmt: skip
+        return img
 
     def _visible(self, ri, si, t, seg):
         """Drop hits that the nearest hit of their column hides whole (exact, and cheap).
