@@ -58,12 +58,14 @@ set 1 100 0
 """
 
 
-def _run_log(world: str, g, platform: str, mode: str, seed: int, cycles: int) -> list[dict]:
+def _run_log(world: str, g, platform: str, mode: str, seed: int, cycles: int, p=None) -> list[dict]:
     w = world_mod.load(world, seed)
     client = PlayerClient(transport=InProcessTransport(w), robot="r0")
     log = io.StringIO()
     try:
-        stl_run.run(g, platform, mode, client=client, seed=seed, log=log, max_cycles=cycles)
+        stl_run.run(
+            g, platform, mode, client=client, seed=seed, log=log, max_cycles=cycles, params=p
+        )
     finally:
         client.close()
     return [json.loads(line) for line in log.getvalue().splitlines()]
@@ -78,8 +80,13 @@ def test_pinned_robot_idiotypic_switches_sooner(write_world):
     world = write_world(PINNED_WORLD, "pinned.world")
     g = genome.parse(PINNED_GENOME, "pinned.genome")
     cycles = {}
+    # the case was worked out with b = 0.002 (the calibrated 0.008 switches one cycle later)
+    import dataclasses
+
+    d = params.defaults()
+    p = dataclasses.replace(d, idiotypic=dataclasses.replace(d.idiotypic, b=0.002))
     for mode in ("idiotypic", "rl"):
-        lines = _run_log(world, g, "pioneer", mode, seed=1, cycles=12)
+        lines = _run_log(world, g, "pioneer", mode, seed=1, cycles=12, p=p)
         assert lines[0]["antibody"] == 0, "both modes start with the greedy choice"
         k = _first_switch(lines)
         # pinned until the switch: same pose, collision right, the forward command failing

@@ -166,7 +166,9 @@ def _pushed(write_world, side: str, p: params.Params):
 
 @pytest.mark.parametrize("side", ["right", "left", "rear"])
 def test_contact_reads_as_collision_on_its_side(write_world, side):
-    s = _pushed(write_world, side, params.defaults())
+    # the fix, selectable (the calibration chose the paper's reading for the shipped genome)
+    fix = _params({"pioneer": {"hull_relative": True, "stall_is_collision": True}})
+    s = _pushed(write_world, side, fix)
     assert s.stalled  # the physics refused the move: the body touches the wall
     assert s.proximity.level == LEVEL_COLLISION
     assert s.proximity.side == SIDES[side]

@@ -44,6 +44,8 @@ def test_cli_pioneer_finishes_s1_over_zenoh(tmp_path: Path):
             str(S1_SEED),
             "--log",
             str(log),
+            "--params",
+            str(DATA / "fixture.toml"),
             timeout=120,
         )
     assert r.returncode == 0, r.stderr
@@ -68,8 +70,9 @@ def test_cli_pioneer_finishes_s1_over_zenoh(tmp_path: Path):
     client = PlayerClient(transport=InProcessTransport(w), robot="r0")
     try:
         here = stl_run.run(
-            DATA / "pioneer-s1.genome", "pioneer", "idiotypic", client=client, seed=S1_SEED
-        )
+            DATA / "pioneer-s1.genome", "pioneer", "idiotypic", client=client, seed=S1_SEED,
+            params=DATA / "fixture.toml",
+        )  # fmt: skip
     finally:
         client.close()
     assert (here.status, round(here.task_time, 1), here.collisions) == ("goal", t, c)
