@@ -332,7 +332,8 @@ def bench_gym(steps: int = 0) -> dict:
         return rate
 
     def vector(makes) -> float:
-        envs = gym.vector.AsyncVectorEnv(makes)
+        # spawn, not fork: a child forked after this process used Zenoh hangs in it
+        envs = gym.vector.AsyncVectorEnv(makes, context="spawn")
         envs.reset(seed=[1, 2])
         n = steps // 2
         t0 = time.perf_counter()

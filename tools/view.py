@@ -279,9 +279,10 @@ def serve_web(rec, web_port: int, grpc_port: int) -> str:
         [sys.executable, "-m", "rerun", "--serve-web", "--bind", "127.0.0.1", "--port",
          str(grpc_port), "--web-viewer-port", str(web_port), "--hide-welcome-screen"],
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-        env={**os.environ, "RERUN_ANALYTICS": "false"},
+        env={**os.environ, "RERUN_ANALYTICS": "false"}, start_new_session=True,
     )  # fmt: skip
-    atexit.register(proc.terminate)
+    # ``python -m rerun`` runs the viewer binary as its child: stop the whole group
+    atexit.register(lambda: _killpg(proc))
     deadline = time.monotonic() + 20
     while not (_in_use(grpc_port) and _in_use(web_port)):
         if proc.poll() is not None or time.monotonic() > deadline:
@@ -290,6 +291,13 @@ def serve_web(rec, web_port: int, grpc_port: int) -> str:
     grpc = f"rerun+http://127.0.0.1:{grpc_port}/proxy"
     rec.connect_grpc(grpc)
     return f"http://127.0.0.1:{web_port}/?url={grpc}"
+
+
+def _killpg(proc) -> None:
+    import contextlib
+
+    with contextlib.suppress(ProcessLookupError, PermissionError):
+        os.killpg(proc.pid, signal.SIGTERM)
 
 
 def _in_use(port: int) -> bool:
