@@ -155,3 +155,12 @@ def test_bad_input_is_one_line_and_exit_2(args, tmp_path):
     err = r.stderr.strip()
     assert err and "\n" not in err, r.stderr
     assert "Traceback" not in r.stderr and ".rs:" not in r.stderr and "robot=" not in r.stderr
+
+
+def test_a_server_with_two_robots_asks_for_robot_in_cli_words(server):
+    srv = server(str(WORLDS / "duo.world"))
+    for cmd in (("run", WANDER), ("run", "stl", "--genome", str(ROOT / "genomes" /
+                "epuck-evolved.txt"), "--platform", "pioneer")):  # fmt: skip
+        r = run_cli(*cmd, "--connect", srv.endpoint, timeout=60)
+        assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+        assert "choose one with --robot NAME" in r.stderr and "robot=NAME" not in r.stderr

@@ -170,6 +170,11 @@ def cmd_serve(args: argparse.Namespace) -> int:
         shown.set()
 
 
+def for_cli(message: str) -> str:
+    """A library message as the command line says it (``robot=NAME`` is ``--robot NAME``)."""
+    return message.replace("robot=NAME", "--robot NAME")
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     import importlib.util
 
@@ -218,7 +223,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             zenoh_config=args.zenoh_config,
         )
     except PlayerError as e:
-        print(f"zenstage: {e.GetErrorStr()}", file=sys.stderr)
+        print(f"zenstage: {for_cli(e.GetErrorStr())}", file=sys.stderr)
         return EXIT_USER_ERROR
     try:
         rc = module.main(client, args)

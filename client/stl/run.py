@@ -147,7 +147,8 @@ def main(args: argparse.Namespace) -> int:
                 zenoh_config=getattr(args, "zenoh_config", None),
             )
         except PlayerError as e:
-            print(f"zenstage run stl: {e.GetErrorStr()}", file=sys.stderr)
+            msg = e.GetErrorStr().replace("robot=NAME", "--robot NAME")  # as the CLI says it
+            print(f"zenstage run stl: {msg}", file=sys.stderr)
             return EXIT_USER_ERROR
         stack.callback(client.close)
         trace = None
