@@ -197,3 +197,24 @@ def _servers(out: Path) -> list[str]:
     """`zenstage serve` processes still running that this test's workers started."""
     ps = subprocess.run(["ps", "-eo", "pid,args"], capture_output=True, text=True).stdout
     return [ln for ln in ps.splitlines() if "cli serve" in ln and "--quit-time 10.0" in ln]
+
+
+def test_record_keeps_a_rerun_recording_per_run(tmp_path):
+    pytest.importorskip("rerun")
+    from collections import Counter
+
+    from rerun.chunk import RrdReader
+
+    out, rec = tmp_path / "res", tmp_path / "rec"
+    r = run_cli("experiment", "--worlds", "s1", "--runs", "1", "--limit", "5", "--genome",
+                PIONEER, "--out", str(out), "--record", str(rec), "--workers", "1",
+                timeout=300)  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    files = sorted(p.name for p in rec.iterdir())
+    assert files == ["s1-idiotypic-00.rrd", "s1-rl-00.rrd"]
+    for f in files:
+        rows = Counter()
+        for ch in RrdReader(str(rec / f)).stream():
+            rows[ch.entity_path] += ch.num_rows
+        assert rows["/world/walls"] == 1 and rows["/mind/r0/antigen"] == 50, (f, rows)
+        assert rows["/world/robots/r0/pose"] >= 45

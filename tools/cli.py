@@ -421,6 +421,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     x.add_argument("--seed", type=int, default=0, help="seed of every pair seed")
     x.add_argument("--limit", type=float, help="fail limit in s (none given: the world's)")
+    x.add_argument(
+        "--record", metavar="DIR", help="also a Rerun recording per run (world and mind) in DIR"
+    )
     _add_run_options(x)
     x.set_defaults(func=cmd_experiment)
 

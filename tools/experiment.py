@@ -302,6 +302,13 @@ def run_job(job: dict) -> dict:
 
     t0 = time.perf_counter()
     client = _client_for(job)
+    finish = None
+    if job.get("record") and not job.get("inprocess"):  # --record: the world and the mind
+        from .demo import _recorded
+
+        traced, finish = _recorded(_SERVER["endpoint"], job["record"], "r0", trace)
+    else:
+        traced = trace
     try:
         out = stl_run.run(
             job["genome"],
@@ -310,10 +317,12 @@ def run_job(job: dict) -> dict:
             client=client,
             seed=job["seed"],
             params=job["params"],
-            trace=trace,
+            trace=traced,
         )
     finally:
         client.close()
+        if finish is not None:
+            finish()
     limit = job["limit"]
     goal = out.status == "goal"
     return {
@@ -392,11 +401,19 @@ def append(fh, rec: dict) -> None:
     os.fsync(fh.fileno())
 
 
-def run_all(todo: list[Job], executor: Executor, runs_path: Path, progress=None) -> list[dict]:
-    """Run ``todo``, appending each record to ``runs_path`` the moment it ends."""
+def run_all(
+    todo: list[Job], executor: Executor, runs_path: Path, progress=None, record: Path | None = None
+) -> list[dict]:
+    """Run ``todo``, appending each record to ``runs_path`` the moment it ends; ``record``: a
+    folder for one Rerun recording per run (``WORLD-MODE-RUN.rrd``)."""
     new = []
+    tasks = [dict(j.__dict__) for j in todo]
+    if record is not None:
+        record.mkdir(parents=True, exist_ok=True)
+        for t in tasks:
+            t["record"] = str(record / f"{t['world']}-{t['mode']}-{t['run']:02d}.rrd")
     with open(runs_path, "a", encoding="utf-8") as fh:
-        for rec in executor.imap(run_job, [j.__dict__ for j in todo]):
+        for rec in executor.imap(run_job, tasks):
             append(fh, rec)
             new.append(rec)
             if progress is not None:
@@ -455,7 +472,8 @@ def main(args: argparse.Namespace) -> int:
 
     t0 = time.perf_counter()
     try:
-        run_all(todo, executor, runs_path, progress)
+        record = getattr(args, "record", None)
+        run_all(todo, executor, runs_path, progress, Path(record) if record else None)
     except KeyboardInterrupt:
         executor.interrupt()
         bar.close()
