@@ -117,7 +117,9 @@ def test_view_of_a_replayed_recording(server, tmp_path):
     player.communicate(timeout=60)
     assert r.returncode == 0 and player.returncode == 0, r.stderr
     rows, _ = _read(out)
-    assert rows["/world/walls"] == 1 and rows["/world/robots/r0/pose"] == 40, rows
+    bundles = sum(k.endswith("/r0/bundle") for k, _, _ in recording.read(mcap))
+    assert bundles >= 40  # 4 s of steps (and the first data, if the recorder was in time)
+    assert rows["/world/walls"] == 1 and rows["/world/robots/r0/pose"] == bundles, rows
 
 
 def test_the_controllers_mind_is_logged_every_cycle(tmp_path):
