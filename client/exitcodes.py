@@ -1,4 +1,5 @@
-"""The exit codes of every zenstage command and controller (one place, both layers use it)."""
+"""The command line's conventions, for every zenstage command and the STL runner (one place,
+both layers use it): exit codes, and library wording put in command-line terms."""
 
 #: a run went wrong (a controller raised, a server died mid-run)
 EXIT_RUN_ERROR = 1
@@ -6,3 +7,8 @@ EXIT_RUN_ERROR = 1
 EXIT_USER_ERROR = 2
 #: stopped by Ctrl-C (128 + SIGINT, as a shell reports it)
 EXIT_INTERRUPTED = 130
+
+
+def for_cli(message: str) -> str:
+    """A library message as the command line says it (``robot=NAME`` is ``--robot NAME``)."""
+    return message.replace("robot=NAME", "--robot NAME")

@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ..client.exitcodes import for_cli
 from ..proxies import wire
 from ..server.worldfile import WorldFileError
 from .common import EXIT_USER_ERROR, version
@@ -168,11 +169,6 @@ def cmd_serve(args: argparse.Namespace) -> int:
         return svc.run()
     finally:
         shown.set()
-
-
-def for_cli(message: str) -> str:
-    """A library message as the command line says it (``robot=NAME`` is ``--robot NAME``)."""
-    return message.replace("robot=NAME", "--robot NAME")
 
 
 def cmd_run(args: argparse.Namespace) -> int:

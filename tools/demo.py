@@ -43,7 +43,9 @@ def run(
     with procs.server(world, "--seed", str(seed)) as (endpoint, _proc):
         trace, stop_view = trail, None
         if record:
-            trace, stop_view = _recorded(endpoint, record, robot, trail)
+            from .view import record_world_and_mind
+
+            trace, stop_view = record_world_and_mind(endpoint, record, robot, trail)
         client = PlayerClient(connect=endpoint, robot=robot)
         try:
             t0 = time.perf_counter()
@@ -64,40 +66,6 @@ def run(
     )
     picture(w, poses[:, :2], out, title)
     return {"world": world, "outcome": outcome, "wall_s": wall, "picture": out}
-
-
-def _recorded(endpoint: str, path: str, robot: str, trail: PoseTrail):
-    """A trace that keeps the trail and logs the mind, and a view of the world, both into the
-    Rerun recording ``path``; returns (trace, stop)."""
-    import threading
-
-    from ..client.stl.mindview import MindLog, open_stream
-    from . import view
-
-    prefix = view.discover(endpoint)
-    rec = open_stream(prefix, None, path)
-    mind = MindLog(rec, robot)
-    stop, ready = threading.Event(), threading.Event()
-    t = threading.Thread(
-        target=view.watch,
-        args=(endpoint, view.RerunLog(rec), prefix, stop),
-        kwargs={"on_ready": lambda _p: ready.set()},
-        daemon=True,
-    )
-    t.start()
-    ready.wait(10)
-
-    def trace(c) -> None:
-        trail(c)
-        mind(c)
-
-    def finish() -> None:
-        time.sleep(0.2)  # the last bundles
-        stop.set()
-        t.join(10)
-        rec.flush()
-
-    return trace, finish
 
 
 def picture(w: world_mod.World, trail: np.ndarray, out: str, title: str) -> None:

@@ -304,9 +304,9 @@ def run_job(job: dict) -> dict:
     client = _client_for(job)
     finish = None
     if job.get("record") and not job.get("inprocess"):  # --record: the world and the mind
-        from .demo import _recorded
+        from .view import record_world_and_mind
 
-        traced, finish = _recorded(_SERVER["endpoint"], job["record"], "r0", trace)
+        traced, finish = record_world_and_mind(_SERVER["endpoint"], job["record"], "r0", trace)
     else:
         traced = trace
     try:

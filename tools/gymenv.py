@@ -127,35 +127,11 @@ class NavigateEnv(gym.Env):
 
     # -- spaces -----------------------------------------------------------------------------
     def _obs_space(self) -> spaces.Dict:
-        x0, y0, x1, y1 = self.local.bounds()
-        pad = 1.0  # a robot pushed to the edge of the drawing stays inside the box
-        d: dict[str, spaces.Space] = {}
-        for k, rp in enumerate(self.rangers):
+        for rp in self.rangers:
             rp.RequestGeom()
             rp.RequestConfigure()
-            n = len(self.local.ranger_reading(self._ranger_model(k)).ranges)
-            d[f"ranger{k}"] = spaces.Box(0.0, self._ranger_high(k), (n,), dtype=np.float32)
-        d["blob"] = spaces.Box(
-            np.array([0.0, -1.0, 0.0], np.float32), np.array([1.0, 1.0, 1.0], np.float32)
-        )
-        d["pose"] = spaces.Box(
-            np.array([x0 - pad, y0 - pad, -math.pi], np.float32),
-            np.array([x1 + pad, y1 + pad, math.pi], np.float32),
-        )
-        d["stall"] = spaces.Discrete(2)
-        return spaces.Dict(d)
-
-    def _ranger_model(self, k: int):
-        return self.local.by_name[f"{self.robot}.ranger:{k}"]
-
-    def _ranger_high(self, k: int) -> float:
-        m = self._ranger_model(k)
-        high = 0.0
-        for s in m.sensors:  # a raw-value table's largest value, else the longest range
-            top = float(np.max(s.lookup[:, 1]) * (1.0 + 3.0 * np.max(s.lookup[:, 2])) * 1.1) \
-                if s.lookup is not None else float(s.range_max)  # fmt: skip
-            high = max(high, top)
-        return high
+        models = [self.local.by_name[f"{self.robot}.ranger:{k}"] for k in range(len(self.rangers))]
+        return observation_space(self.local, models)
 
     # -- gymnasium API ----------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -228,12 +204,10 @@ class NavigateEnv(gym.Env):
 
     def _blob(self) -> np.ndarray:
         bf = self.blobfinder
-        if bf is None or bf.GetCount() == 0:
+        if bf is None:
             return np.zeros(3, np.float32)
-        best = max((bf.GetBlob(k) for k in range(bf.GetCount())), key=lambda b: b.area)
-        w, h = max(bf.GetWidth(), 1), max(bf.GetHeight(), 1)
-        x = 2.0 * best.x / w - 1.0
-        return np.array([1.0, np.clip(x, -1, 1), min(best.area / (w * h), 1.0)], np.float32)
+        blobs = [bf.GetBlob(k) for k in range(bf.GetCount())]
+        return blob_summary(blobs, bf.GetWidth(), bf.GetHeight())
 
     def _episode_collisions(self) -> int:
         return int(self.client.episode.get("collisions", {}).get(self.robot, 0))
@@ -255,6 +229,37 @@ def _scale(u: float, lo: float, hi: float) -> float:
     if lo < 0.0 < hi:
         return float(u * (hi if u >= 0 else -lo))
     return float(lo + (u + 1.0) * 0.5 * (hi - lo))
+
+
+def _reading_high(m) -> float:
+    """The largest reading a ranger model gives: its raw-value table's top (with noise) for
+    an IR sensor, else its longest range."""
+    return max(
+        float(np.max(s.lookup[:, 1]) * (1.0 + 3.0 * np.max(s.lookup[:, 2])) * 1.1)
+        if s.lookup is not None
+        else float(s.range_max)
+        for s in m.sensors
+    )
+
+
+def observation_space(w, rangers: list) -> spaces.Dict:
+    """One robot's observation space in world ``w``: ``ranger<k>`` for each of ``rangers``
+    (its ranger models, in device order), ``blob``, ``pose`` (within the world's bounds, a
+    metre to spare) and ``stall``."""
+    x0, y0, x1, y1 = w.bounds()
+    d: dict[str, spaces.Space] = {}
+    for k, m in enumerate(rangers):
+        n = len(w.ranger_reading(m).ranges)
+        d[f"ranger{k}"] = spaces.Box(0.0, _reading_high(m), (n,), dtype=np.float32)
+    d["blob"] = spaces.Box(
+        np.array([0.0, -1.0, 0.0], np.float32), np.array([1.0, 1.0, 1.0], np.float32)
+    )
+    d["pose"] = spaces.Box(
+        np.array([x0 - 1, y0 - 1, -math.pi], np.float32),
+        np.array([x1 + 1, y1 + 1, math.pi], np.float32),
+    )
+    d["stall"] = spaces.Discrete(2)
+    return spaces.Dict(d)
 
 
 def blob_summary(blobs, width: int, height: int) -> np.ndarray:
@@ -307,26 +312,7 @@ class NavigateParallelEnv(ParallelEnv):
         return [m for m in self.w.rangers if m.name.startswith(f"{robot}.")]
 
     def _space(self, robot: str) -> spaces.Dict:
-        x0, y0, x1, y1 = self.w.bounds()
-        d: dict[str, spaces.Space] = {}
-        for k, m in enumerate(self._rangers(robot)):
-            n = len(self.w.ranger_reading(m).ranges)
-            high = max(
-                float(np.max(s.lookup[:, 1]) * (1.0 + 3.0 * np.max(s.lookup[:, 2])) * 1.1)
-                if s.lookup is not None
-                else float(s.range_max)
-                for s in m.sensors
-            )
-            d[f"ranger{k}"] = spaces.Box(0.0, high, (n,), dtype=np.float32)
-        d["blob"] = spaces.Box(
-            np.array([0.0, -1.0, 0.0], np.float32), np.array([1.0, 1.0, 1.0], np.float32)
-        )
-        d["pose"] = spaces.Box(
-            np.array([x0 - 1, y0 - 1, -math.pi], np.float32),
-            np.array([x1 + 1, y1 + 1, math.pi], np.float32),
-        )
-        d["stall"] = spaces.Discrete(2)
-        return spaces.Dict(d)
+        return observation_space(self.w, self._rangers(robot))
 
     def observation_space(self, agent: str) -> spaces.Dict:
         return self._spaces[agent]

@@ -114,17 +114,7 @@ def one_client(path: str, steps: int) -> dict:
         w.step()
     sim_step = (time.perf_counter() - t0) / steps
     with procs.server(path) as (ep, _p):
-        c = PlayerClient(connect=ep, robot="r0", timeout=10)
-        p = Position2dProxy(c)
-        c.Read()
-        for _ in range(100):
-            c.Read()
-        t0 = time.perf_counter()
-        for _ in range(steps):
-            c.Read()
-            p.SetSpeed(0.2, 0.3)
-        step = (time.perf_counter() - t0) / steps
-        c.close()
+        step = 1.0 / _drive(ep, steps, warmup=101)
     return {"step_s": step, "sim_step_s": sim_step}
 
 
@@ -208,11 +198,12 @@ def soak(n: int = 10, steps: int = 100_000) -> dict:
     }
 
 
-def _drive(ep: str, steps: int) -> float:
-    """Steps per second of one lockstep client driving r0 for ``steps`` steps."""
+def _drive(ep: str, steps: int, warmup: int = 50) -> float:
+    """Steps per second of one lockstep client driving r0 for ``steps`` steps (after
+    ``warmup`` reads)."""
     c = PlayerClient(connect=ep, robot="r0", timeout=10)
     p = Position2dProxy(c)
-    for _ in range(50):
+    for _ in range(warmup):
         c.Read()
     t0 = time.perf_counter()
     for _ in range(steps):

@@ -256,7 +256,7 @@ class Background:
         fig.canvas.draw()
         self.image = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
         plt.close(fig)
-        static, templates = world.scene.ray_segments()
+        _, templates = world.scene.ray_segments()
         self._outlines = {
             r.name: templates.edges[templates.slot == r.slot] for r in world.positions
         }

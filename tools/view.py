@@ -35,8 +35,6 @@ from ..proxies import wire, zconfig
 TIMELINE = "sim_time"
 #: Chosen: a trail is logged again every this many steps (a whole strip each time)
 TRAIL_EVERY = 5
-#: Chosen: the web viewer's port (the gRPC port the viewer reads from is Rerun's default)
-WEB_PORT = 9090
 
 
 class ViewError(ValueError):
@@ -136,8 +134,6 @@ class RerunLog:
                     f"cameras/{robot}/camera{index}",
                     rr.Image(img.reshape(body["height"], body["width"], 3)),
                 )
-            elif iface == "position2d" and body.get("stall"):
-                pass
         hits = int(clock.get("episode", {}).get("collisions", {}).get(robot, 0))
         if hits > self.collisions.get(robot, 0):
             rec.log("events", rr.TextLog(f"{robot}: collision {hits}", level="WARN"))
@@ -263,6 +259,38 @@ def watch(
     finally:
         session.close()
     return log.steps
+
+
+def record_world_and_mind(endpoint: str, path: str, robot: str, then):
+    """A view of the world at ``endpoint`` and a trace that logs the controller's mind (and
+    calls ``then``), both into the Rerun recording ``path``; returns (trace, stop). For
+    ``zenstage demo --record`` and ``zenstage experiment --record``."""
+    from ..client.stl.mindview import MindLog, open_stream
+
+    prefix = discover(endpoint)
+    rec = open_stream(prefix, None, path)
+    mind = MindLog(rec, robot)
+    stop, ready = threading.Event(), threading.Event()
+    t = threading.Thread(
+        target=watch,
+        args=(endpoint, RerunLog(rec), prefix, stop),
+        kwargs={"on_ready": lambda _p: ready.set()},
+        daemon=True,
+    )
+    t.start()
+    ready.wait(10)
+
+    def trace(c) -> None:
+        then(c)
+        mind(c)
+
+    def finish() -> None:
+        time.sleep(0.2)  # the last bundles
+        stop.set()
+        t.join(10)
+        rec.flush()
+
+    return trace, finish
 
 
 def serve_web(rec, web_port: int, grpc_port: int) -> str:

@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import TextIO
 
 from ...proxies import PlayerClient, PlayerError
-from ..exitcodes import EXIT_RUN_ERROR, EXIT_USER_ERROR
+from ..exitcodes import EXIT_RUN_ERROR, EXIT_USER_ERROR, for_cli
 from ..platforms.base import PlatformError
 from ..platforms.epuck import EpuckRobot
 from ..platforms.pioneer import PioneerRobot
@@ -147,8 +147,7 @@ def main(args: argparse.Namespace) -> int:
                 zenoh_config=getattr(args, "zenoh_config", None),
             )
         except PlayerError as e:
-            msg = e.GetErrorStr().replace("robot=NAME", "--robot NAME")  # as the CLI says it
-            print(f"zenstage run stl: {msg}", file=sys.stderr)
+            print(f"zenstage run stl: {for_cli(e.GetErrorStr())}", file=sys.stderr)
             return EXIT_USER_ERROR
         stack.callback(client.close)
         trace = None
