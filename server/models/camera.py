@@ -108,6 +108,8 @@ class CameraArray:
         self.cam = np.array(cam, dtype=np.int64)
         self.offset = np.array(offs)
         self._cos: np.ndarray | None = None  # cos(offset), for the compiled painter
+        self._rgb_of: object | None = None  # the Segments whose colours self._rgb holds
+        self._rgb = np.zeros((0, 3), np.uint8)
         self.z = np.array(zs)
         self.column = (
             np.concatenate([np.arange(m.width) for m in models]) if models else np.zeros(0)
@@ -180,7 +182,10 @@ class CameraArray:
             return img
         if self._cos is None:
             self._cos = np.cos(self.offset)
-        rgb = np.round(seg.color[:, :3] * 255).astype(np.uint8)
+        if self._rgb_of is not seg:  # the segments' colours as bytes, once per layout
+            self._rgb = np.round(seg.color[:, :3] * 255).astype(np.uint8)
+            self._rgb_of = seg
+        rgb = self._rgb
         fv = (m.height / 2.0) / math.tan(m.vfov / 2.0)
         paint(img, ri, si, t, self._cos, self.z, seg.zmin, seg.zmax, rgb, self.column,
               m.height, fv, math.tan(m.tilt), float(m.range_min))  # fmt: skip
