@@ -287,7 +287,8 @@ class _Parser:
 class WorldFile:
     """A parsed world file: ``world`` (entity 0, top-level properties) and its model tree."""
 
-    def __init__(self, path: str) -> None:
+    def __init__(self, path: str | os.PathLike) -> None:
+        path = os.fspath(path)  # a Path works as well as a str (and is sent as one)
         self.path = path
         self.files: list[str] = []
         self.macros: dict[str, _Macro] = {}

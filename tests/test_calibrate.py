@@ -71,15 +71,14 @@ def test_a_small_calibration_runs_every_candidate_and_says_what_it_chose(small_c
     assert r.returncode == 0, r.stderr
     recs = [json.loads(ln) for ln in (out / "runs.jsonl").read_text().splitlines()]
     # the e-puck's reference (2 modes), each of the genome's sets alone (RL), and
-    # 3 sensing candidates x 2 worlds x 2 modes
+    # 5 sensing candidates x 2 worlds x 2 modes (no set reaches the goal in 15 s: none is
+    # competent, so none runs alone on the Pioneer)
     n_sets = genome_mod.read(calibrate.GENOME).n
-    assert len(recs) == 2 + n_sets + 3 * 2 * 2
+    assert len(recs) == 2 + n_sets + len(calibrate.SENSING) * 2 * 2
     assert {(r["step"], r["candidate"]) for r in recs} == {
         ("reference", "epuck"),
         *(("sets-alone", f"set-{k}") for k in range(n_sets)),
-        ("sensing", "paper"),
-        ("sensing", "hull"),
-        ("sensing", "hull+stall"),
+        *(("sensing", c) for c in calibrate.SENSING),
     }
     assert all("diag" in r and 0.0 <= r["progress"] <= 1.0 for r in recs)
     assert all(r["limit"] == 15 and r["t"] <= 15.0 for r in recs)
@@ -88,8 +87,9 @@ def test_a_small_calibration_runs_every_candidate_and_says_what_it_chose(small_c
     assert "## Each set alone" in md
     assert "calibrate: sensing: " in r.stdout
     assert "defaults.toml" in r.stdout.splitlines()[-1]
-    for cand in ("sensing-paper", "sensing-hull", "sensing-hull+stall"):
-        assert (out / f"{cand}.toml").exists()
+    for cand in calibrate.SENSING:
+        assert (out / f"sensing-{cand}.toml").exists()
+    assert "competent set alone on the Pioneer" in md and "(none)" in md
 
 
 def test_the_same_calibration_again_runs_nothing(small_calibration):
@@ -98,7 +98,35 @@ def test_the_same_calibration_again_runs_nothing(small_calibration):
     assert r.returncode == 0, r.stderr
     assert "calibrate: 0 runs" in r.stdout
     n_sets = genome_mod.read(calibrate.GENOME).n
-    assert len((out / "runs.jsonl").read_text().splitlines()) == 14 + n_sets
+    assert len((out / "runs.jsonl").read_text().splitlines()) == (
+        2 + n_sets + len(calibrate.SENSING) * 4
+    )
+
+
+def test_a_competent_set_runs_alone_on_the_pioneer_under_every_sensing_candidate(tmp_path):
+    import argparse
+    import dataclasses
+
+    from zenstage.tools.executors import Executor
+
+    args = argparse.Namespace(runs=1, seed=1000, limit=5.0)
+    cal = calibrate.Calibration(args, tmp_path, Executor())
+    g = genome_mod.read(calibrate.GENOME)
+    genome_mod.write(tmp_path / "set-1.txt", [dataclasses.replace(g.sets[1], index=0)], "set 1")
+    # set 1 reached the goal in 1 of 2 runs (competent: half), set 0 in 0 of 1
+    alone = [
+        {"candidate": "set-0", "outcome": "timeout"},
+        {"candidate": "set-1", "outcome": "goal"},
+        {"candidate": "set-1", "outcome": "timeout"},
+    ]
+    recs = cal.transfer_alone(str(calibrate.GENOME), alone)
+    assert len(recs) == len(calibrate.SENSING) * len(calibrate.WORLDS)
+    assert {r["candidate"] for r in recs} == {f"{c}/set-1" for c in calibrate.SENSING}
+    assert all(r["platform"] == "pioneer" and r["mode"] == "rl" for r in recs)
+    assert all(r["genome"] == str(tmp_path / "set-1.txt") for r in recs)
+    text = "\n".join(cal.lines)
+    assert "(1)" in text and "| axle+hull+stall |" in text
+    assert len({r["params_sha"] for r in recs}) == len(calibrate.SENSING)
 
 
 def test_analyze_prints_the_diagnostics_per_world_and_mode(small_calibration):

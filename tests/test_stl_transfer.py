@@ -14,7 +14,7 @@ import pytest
 from conftest import WORLDS
 from zenstage.client.platforms import pioneer
 from zenstage.client.platforms.pioneer import PioneerRobot
-from zenstage.client.stl import genome, params
+from zenstage.client.stl import antigens, genome, params
 from zenstage.client.stl.network import Network
 from zenstage.client.stl.sensing import (
     LEVEL_COLLISION,
@@ -180,6 +180,64 @@ def test_the_papers_raw_sonar_reading_calls_a_side_contact_only_an_obstacle(writ
     assert s.stalled
     # the side sonars sit 5.4 cm inside the hull: touching reads about 0.064 m > tau2 0.04 m
     assert s.proximity.level == LEVEL_OBSTACLE and s.proximity.side == SIDES[side]
+
+
+def _geometry(path) -> list[tuple[float, float, float]]:
+    """The robot's ranger:0 transducers (x, y, heading) in its frame, as Player reports them."""
+    from zenstage.proxies import RangerProxy
+
+    client = PlayerClient(transport=InProcessTransport(world_mod.load(path, 0)), robot="r0")
+    r = RangerProxy(client, 0)
+    r.RequestGeom()
+    dev = r.GetDevicePose()
+    out = []
+    for k in range(r.GetElementCount()):
+        e = r.GetElementPose(k)
+        c, s = math.cos(dev.pyaw), math.sin(dev.pyaw)
+        out.append((dev.px + c * e.px - s * e.py, dev.py + s * e.px + c * e.py, dev.pyaw + e.pyaw))
+    client.close()
+    return out
+
+
+def test_axle_sides_agree_with_the_papers_epuck_grouping_and_put_the_pioneers_back_half_rear():
+    epuck = antigens.axle_sides(_geometry(WORLDS / "training.world"))
+    assert epuck == antigens.EPUCK_IR_SIDES  # the e-puck's sensors sit about its axle
+    p3dx = antigens.axle_sides(_geometry(WORLDS / "s1.world"))
+    assert p3dx == (SIDE_LEFT,) * 4 + (SIDE_RIGHT,) * 4 + (SIDE_REAR,) * 8
+    # the paper's grouping differs in sonars 8, 9 (right) and 14, 15 (left): behind the axle
+    differ = [k for k in range(16) if p3dx[k] != antigens.PIONEER_SONAR_SIDES[k]]
+    assert differ == [8, 9, 14, 15]
+
+
+#: A short wall beside the P3-DX's back half only, 1 cm from its left face (y = 0.20), from
+#: x = -0.30 to -0.10: what a turn on the spot to the right swings the body's rear into.
+REAR_LEFT_WORLD = """
+include "{inc}/pioneer.inc"
+include "{inc}/map.inc"
+interval_sim 100
+resolution 0.02
+wall( pose [ -0.20 0.25 0 0 ] size [ 0.20 0.10 0.5 ] )
+p3dx( name "r0" pose [ 0 0 0 0 ] )
+"""
+
+
+@pytest.mark.parametrize(("sides", "expected"), [("paper", SIDE_LEFT), ("axle", SIDE_REAR)])
+def test_a_wall_beside_the_back_half_reads_left_by_the_paper_and_rear_by_the_axle(
+    write_world, sides, expected
+):
+    path = write_world(REAR_LEFT_WORLD.format(inc=WORLDS))
+    client = PlayerClient(transport=InProcessTransport(world_mod.load(path, 0)), robot="r0")
+    bot = PioneerRobot(client, _params({"pioneer": {**PAPER_SENSING, "sonar_sides": sides}}))
+    bot.InitializeRobot()
+    s = bot.ReadSensors()
+    assert s.proximity.level == LEVEL_OBSTACLE and s.proximity.side == expected
+    # the genome's answer to "obstacle left" is often a turn on the spot to the right: the
+    # rear swings into the wall and the move is refused (what pinned the Pioneers)
+    for _ in range(5):
+        bot.position.SetSpeed(0.0, -0.5)
+        s = bot.ReadSensors()
+    assert s.stalled
+    client.close()
 
 
 def test_sonar_insets_are_measured_to_the_hull():

@@ -11,9 +11,11 @@ in ``worlds/calibration/training-pioneer.world`` (the e-puck's training world at
 scale) and ``worlds/calibration/clutter.world`` (three cluttered rooms), from pair seeds drawn
 from ``--seed`` (1000: apart from the experiment's 0).
 
-Before the steps, two marks to compare with: the e-puck in its own training world with the
-defaults (both modes), and each behaviour set of the genome alone on the e-puck there (RL
-only, no network), which says how competent the LTL phase made every set.
+Before the steps, three marks to compare with: the e-puck in its own training world with the
+defaults (both modes); each behaviour set of the genome alone on the e-puck there (RL only, no
+network), which says how competent the LTL phase made every set; and each competent set alone
+on the Pioneer in the calibration worlds under every sensing candidate, which says how well one
+set translates apart from the network's mixing of sets (read, not used to choose).
 
 The choices are made one after another (``STEPS``). A step tries each of its candidates on top
 of what the steps before it chose, starting from the paper's reading of everything; the
@@ -89,6 +91,7 @@ PAPER = {
     "pioneer": {
         "hull_relative": False,
         "stall_is_collision": False,
+        "sonar_sides": "paper",
         "obstacle_m": 0.15,
         "collision_m": 0.04,
         "kinematics": "paper",
@@ -100,17 +103,27 @@ PAPER = {
 #: table, 2.56 and 0.09 cm from the hull, the sensors sitting 3.4 mm inside it) times k = 6.3.
 SCALED_THRESHOLDS = {"obstacle_m": 0.16, "collision_m": 0.006}
 
+#: The sensing step's candidates: (hull_relative, stall_is_collision, sonar_sides).
+SENSING_KEYS = ("hull_relative", "stall_is_collision", "sonar_sides")
+SENSING = {
+    "paper": (False, False, "paper"),
+    "hull": (True, False, "paper"),
+    "hull+stall": (True, True, "paper"),
+    "axle": (False, False, "axle"),
+    "axle+hull+stall": (True, True, "axle"),
+}
+#: A set is competent when it reaches the e-puck's goal alone in at least this share of its
+#: runs (the issue's "most seeded runs"); each competent set is then run alone on the Pioneer.
+COMPETENT_SHARE = 0.5
+
 STEPS = (
     Step(
         "sensing",
-        "what the sonars read (blocks 4 and 7): raw ranges, ranges from the hull, and a stall "
-        "read as a collision",
-        (
-            Candidate("paper", {"pioneer": {"hull_relative": False, "stall_is_collision": False}}),
-            Candidate("hull", {"pioneer": {"hull_relative": True, "stall_is_collision": False}}),
-            Candidate(
-                "hull+stall", {"pioneer": {"hull_relative": True, "stall_is_collision": True}}
-            ),
+        "what the sonars read (blocks 4 and 7): raw ranges or ranges from the hull, a stall "
+        "read as a collision, and each sonar's side by the paper's grouping or by the axle",
+        tuple(
+            Candidate(name, {"pioneer": dict(zip(SENSING_KEYS, values, strict=True))})
+            for name, values in SENSING.items()
         ),
     ),
     Step(
@@ -339,6 +352,50 @@ class Calibration:
         ]
         return every
 
+    def transfer_alone(self, genome: str, alone: list[dict]) -> list[dict]:
+        """Each competent set alone (RL, no network) on the Pioneer in the calibration worlds,
+        under each sensing candidate: the translation of one behaviour set, apart from the
+        network's mixing of sets. A mark to read, not a choice: the steps judge the genome."""
+        g = genome_mod.read(genome)
+        competent = [
+            k
+            for k in range(g.n)
+            if (rs := [r for r in alone if r["candidate"] == f"set-{k}"])
+            and sum(r["outcome"] == "goal" for r in rs) >= COMPETENT_SHARE * len(rs)
+        ]
+        sensing = next(st for st in STEPS if st.name == "sensing")
+        heads = [f"set {k}: {w}" for k in competent for w in WORLDS]
+        self.lines += [
+            "## Each competent set alone on the Pioneer, RL only, under each sensing candidate",
+            "",
+            f"Competent: the sets that reached the e-puck's goal alone in at least "
+            f"{COMPETENT_SHARE:.0%} of their runs above ({', '.join(map(str, competent)) or 'none'}"
+            ")."
+            " The cells are the translation of one set, without the network's mixing of sets.",
+            "",
+        ]
+        if not competent:
+            return []
+        self.lines += [
+            "| candidate | " + " | ".join(heads) + " |",
+            "|---|" + "---|" * len(heads),
+        ]
+        every = []
+        for cand in sensing.candidates:
+            path, sha = self._params_file(f"transfer-alone-{cand.name}", merged(PAPER, cand.values))
+            cells = []
+            for k in competent:
+                one = self.out / f"set-{k}.txt"
+                tag = {"step": "transfer-alone", "candidate": f"{cand.name}/set-{k}"}
+                for world, file in WORLDS.items():
+                    jobs = _jobs(world, file, "pioneer", str(one), path, self.args, (RL,))
+                    recs = self._run(jobs, {**tag, "params_sha": sha})
+                    cells.append(_cell(recs))
+                    every += recs
+            self.lines.append(f"| {cand.name} | " + " | ".join(cells) + " |")
+        self.lines.append("")
+        return every
+
     def step(self, step: Step, base: dict, genome: str) -> tuple[dict, Candidate]:
         """Try each candidate of ``step`` on ``base``; returns the new base and the winner."""
         rows, best = [], None
@@ -440,7 +497,9 @@ def main(args: argparse.Namespace) -> int:
     chosen: dict = {}
     try:
         cal.reference(genome)
-        cal.sets_alone(genome)
+        alone = cal.sets_alone(genome)
+        if any(st.name == "sensing" for st in steps):
+            cal.transfer_alone(genome, alone)
         for s in STEPS:
             if s not in steps:  # a step not run keeps what defaults.toml says
                 base = merged(base, _defaults_for(s))

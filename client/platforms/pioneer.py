@@ -15,6 +15,13 @@ Two of zenstage's choices, each a ``[pioneer]`` parameter with the paper's readi
   the e-puck's thresholds have. ``stall_is_collision``: a refused move (Position2d's stall: the
   body touches something) reads as a collision on the side of the nearest echo, whatever the
   sonars say; without it a side contact reads only as "obstacle".
+- ``sonar_sides``: "paper" groups the sonars as the paper does; "axle" from the geometry the
+  server reports: a sonar behind the wheel axle reads "rear", one ahead "left" or "right" by its
+  heading (sonars 0-3 left, 4-7 right, 8-15 rear on the P3-DX). The Pioneer turns about its
+  axle with most of its body behind it, so a turn on the spot away from a wall seen by a side
+  sonar behind the axle (14, 15 or 8, 9) swings the body's rear into that wall, where the
+  e-puck's round body turns free; only a move forwards draws away from it, which is what the
+  genome does for "rear".
 - ``kinematics``: "paper" is eq. (2) v = psi r_p (R + L) / 2 and eq. (3) omega = zeta psi r_e
   (R - L) / a_e; "similar" makes the Pioneer an e-puck scaled by ``similarity_k`` in length and
   slowed by ``similarity_tau`` in time: v = (k / tau) psi r_e (R + L) / 2, omega = (1 / tau)
@@ -26,7 +33,7 @@ from __future__ import annotations
 import math
 
 from ...proxies import BlobfinderProxy, PlayerClient, Position2dProxy, RangerProxy
-from ..stl.antigens import sonar_proximity
+from ..stl.antigens import PIONEER_SONAR_SIDES, axle_sides, sonar_proximity
 from ..stl.params import Params
 from ..stl.params import Pioneer as PioneerParams
 from ..stl.sensing import LEVEL_COLLISION, NO_BLOB, BlobInfo, Sensors, blob_side
@@ -100,6 +107,8 @@ class PioneerRobot(Platform):
         self.blobfinder: BlobfinderProxy | None = None
         #: each sonar's inset (m): its range less this is its distance from the hull
         self.insets: list[float] = []
+        #: each sonar's side (SIDE_*): the paper's grouping, or by the axle (``sonar_sides``)
+        self.sides: tuple[int, ...] = PIONEER_SONAR_SIDES
 
     def InitializeRobot(self) -> None:
         """Block 1: subscribe the base, the sonar ring and the blob finder."""
@@ -107,13 +116,19 @@ class PioneerRobot(Platform):
         self.position = Position2dProxy(self.client, 0)
         self.sonar = RangerProxy(self.client, 0)
         self.blobfinder = BlobfinderProxy(self.client, 0)
-        if self.params.pioneer.hull_relative:
-            self.insets = self._insets()
+        p = self.params.pioneer
+        if p.hull_relative or p.sonar_sides == "axle":
+            poses = self._sonar_poses()
+            if p.hull_relative:
+                size, off = self.position.GetSize(), self.position.GetOffset()
+                outline = hull(size.sl, size.sw, (off.px, off.py))
+                self.insets = [inset(x, y, h, outline) for x, y, h in poses]
+            if p.sonar_sides == "axle":
+                self.sides = axle_sides(poses)
 
-    def _insets(self) -> list[float]:
-        """Each sonar's inset from the geometry the server reports (Player's RequestGeom)."""
-        size, off = self.position.GetSize(), self.position.GetOffset()
-        outline = hull(size.sl, size.sw, (off.px, off.py))
+    def _sonar_poses(self) -> list[tuple[float, float, float]]:
+        """Each sonar's (x, y, heading) in the robot's frame, from the geometry the server
+        reports (Player's RequestGeom)."""
         self.sonar.RequestGeom()
         dev = self.sonar.GetDevicePose()
         c, s = math.cos(dev.pyaw), math.sin(dev.pyaw)
@@ -122,7 +137,7 @@ class PioneerRobot(Platform):
             e = self.sonar.GetElementPose(k)
             x = dev.px + c * e.px - s * e.py
             y = dev.py + s * e.px + c * e.py
-            out.append(inset(x, y, dev.pyaw + e.pyaw, outline))
+            out.append((x, y, dev.pyaw + e.pyaw))
         return out
 
     def ReadSensors(self) -> Sensors:
@@ -133,7 +148,7 @@ class PioneerRobot(Platform):
         near = ranges
         if self.insets:
             near = [max(0.0, r - d) for r, d in zip(ranges, self.insets, strict=True)]
-        proximity = sonar_proximity(near, p.obstacle_m, p.collision_m)
+        proximity = sonar_proximity(near, p.obstacle_m, p.collision_m, self.sides)
         stalled = self.position.GetStall()
         if stalled and p.stall_is_collision and proximity.level != LEVEL_COLLISION:
             proximity = proximity._replace(level=LEVEL_COLLISION)

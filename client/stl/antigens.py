@@ -68,15 +68,47 @@ def ir_proximity(values: Sequence[float], obstacle: float, collision: float) -> 
     return Proximity(EPUCK_IR_SIDES[i], level, top)
 
 
-def sonar_proximity(ranges: Sequence[float], obstacle: float, collision: float) -> Proximity:
-    """The Pioneer rule: index of the smallest sonar range; obstacle below tau1, collision tau2."""
+def sonar_proximity(
+    ranges: Sequence[float],
+    obstacle: float,
+    collision: float,
+    sides: Sequence[int] = PIONEER_SONAR_SIDES,
+) -> Proximity:
+    """The Pioneer rule: index of the smallest sonar range; obstacle below tau1, collision tau2.
+
+    ``sides`` gives each sonar's side (the paper's grouping unless a platform passes its own).
+    """
     r = ranges if isinstance(ranges, list) else np.asarray(ranges, dtype=float).tolist()
-    if len(r) != len(PIONEER_SONAR_SIDES):
-        raise ValueError(f"expected {len(PIONEER_SONAR_SIDES)} sonar ranges, got {len(r)}")
+    if len(r) != len(sides):
+        raise ValueError(f"expected {len(sides)} sonar ranges, got {len(r)}")
     low = min(r)
     i = r.index(low)
     level = LEVEL_COLLISION if low < collision else LEVEL_OBSTACLE if low < obstacle else LEVEL_NONE
-    return Proximity(PIONEER_SONAR_SIDES[i], level, -low)
+    return Proximity(sides[i], level, -low)
+
+
+#: A transducer this close to the axle line counts as on it (a side sensor, like the e-puck's
+#: ps2 and ps5 at x = 0), whatever the rounding of the geometry it came from.
+AXLE_TOLERANCE_M = 0.001
+
+
+def axle_sides(poses: Sequence[tuple[float, float, float]]) -> tuple[int, ...]:
+    """Each transducer's side by where it sits against the wheel axle (the rotation centre).
+
+    ``poses`` are (x m, y m, heading rad) in the robot's frame, x forwards from the axle. A
+    transducer behind the axle (x < 0) reads "rear": a turn on the spot swings that part of the
+    body towards what it sees, and only a move forwards draws away from it, as from what the
+    e-puck's rear IR sensors see (the e-puck's sensors all sit on a circle about its axle, so
+    its paper grouping and this one agree). One ahead of the axle reads left or right by its
+    heading.
+    """
+    out = []
+    for x, _, heading in poses:
+        if x < -AXLE_TOLERANCE_M:
+            out.append(SIDE_REAR)
+        else:
+            out.append(SIDE_LEFT if np.sin(heading) > 0.0 else SIDE_RIGHT)
+    return tuple(out)
 
 
 def antigen(proximity: Proximity, target_seen: bool) -> int:

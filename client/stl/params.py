@@ -85,6 +85,7 @@ class Pioneer:
     zeta: float = key(*POSITIVE)
     hull_relative: bool = key()
     stall_is_collision: bool = key()
+    sonar_sides: str = key('"paper" or "axle"', lambda x: x in ("paper", "axle"))
     kinematics: str = key('"paper" or "similar"', lambda x: x in ("paper", "similar"))
     similarity_k: float = key(*POSITIVE)
     similarity_tau: float = key(*POSITIVE)
