@@ -27,9 +27,12 @@ class Platform:
         self.client = client
         self.robot = client.robot
         self.nearer_margin = nearer_margin
-        #: thread CPU clock (time.thread_time) when the last client.Read returned: the loop
-        #: counts the controller's own CPU time from there to the end of the cycle
+        #: thread CPU clock (time.thread_time) when the last client.Read returned, kept while
+        #: ``time_reads`` is on: the loop counts the controller's own CPU time from there to
+        #: the end of the cycle. Off unless asked (``loop.run(time_cpu=True)``): in a sandbox
+        #: the thread clock is a system call, and cost a third of an e-puck run's time.
         self.read_done_at = 0.0
+        self.time_reads = False
         self.position: Position2dProxy | None = None
 
     def _check_devices(self) -> None:
@@ -43,7 +46,8 @@ class Platform:
 
     def _read(self) -> None:
         self.client.Read()
-        self.read_done_at = time.thread_time()
+        if self.time_reads:
+            self.read_done_at = time.thread_time()
 
     def _pose(self) -> tuple[float, float, float]:
         p = self.position

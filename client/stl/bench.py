@@ -63,7 +63,7 @@ def _controller_cpu(world_path: str, mode: str, cycles: int, seed: int) -> tuple
     w = world_mod.load(world_path, seed)
     client = PlayerClient(transport=InProcessTransport(w), robot="r0")
     try:
-        out = loop.run(PioneerRobot(client, p), g, p, mode, seed, None, cycles)
+        out = loop.run(PioneerRobot(client, p), g, p, mode, seed, None, cycles, time_cpu=True)
     finally:
         client.close()
     return out.controller_cpu_s / max(out.cycles, 1), out.cycles

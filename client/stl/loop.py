@@ -155,13 +155,16 @@ def run(
     max_cycles: int = 0,
     after_reinforce: Learner | None = None,
     trace: Callable[[Cycle], None] | None = None,
+    time_cpu: bool = False,
 ) -> Outcome:
     """Run the 11 blocks until the episode ends (or ``max_cycles`` > 0 cycles have run).
 
     ``after_reinforce(net, i, j, reward, rng)``, if given, runs after each block 8 with the
     antibody i and antigen j just scored: the LTL phase replaces poor behaviours there.
     ``trace(cycle)``, if given, sees each executed :class:`Cycle` (poses for trails,
-    diagnostics; without the JSON of ``log``).
+    diagnostics; without the JSON of ``log``). ``time_cpu`` measures the controller's own
+    thread CPU time per cycle (``Outcome.controller_cpu_s``, 0 without it), at the cost of two
+    clock reads a cycle.
     """
     if mode not in MODES:
         raise ValueError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
@@ -182,10 +185,13 @@ def run(
     cycles = switches = 0
     use = [0] * net.n
     cpu = 0.0
-    timed = hasattr(robot, "read_done_at")
+    timed = time_cpu and hasattr(robot, "read_done_at")
+    if timed:
+        robot.time_reads = True
     while True:
         sensors = robot.ReadSensors()  # 4
-        t0 = robot.read_done_at if timed else clock()
+        if time_cpu:
+            t0 = robot.read_done_at if timed else clock()
         if sensors.done or (max_cycles and cycles >= max_cycles):
             break
         blob = robot.GetBlobInfo()  # 5
@@ -226,7 +232,8 @@ def run(
             trace(Cycle(sensors, blob, j, i, b, wheels, r, net.scores[i][j], net))
         prev = (sensors, blob, j, i, wheels)
         cycles += 1
-        cpu += clock() - t0
+        if time_cpu:
+            cpu += clock() - t0
     ep = robot.Episode()
     status = ep.get("status", "running")
     return Outcome(
