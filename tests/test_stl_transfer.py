@@ -15,6 +15,7 @@ from conftest import WORLDS
 from zenstage.client.platforms import pioneer
 from zenstage.client.platforms.pioneer import PioneerRobot
 from zenstage.client.stl import antigens, genome, params
+from zenstage.client.stl import network as network_mod
 from zenstage.client.stl.network import Network
 from zenstage.client.stl.sensing import (
     LEVEL_COLLISION,
@@ -287,3 +288,24 @@ def test_genome_files_round_trip_as_nine_integers(tmp_path):
     assert [b.score for b in again.sets[1].behaviours] == [98, 97, 96, 95, 94, 93, 92, 91]
     genome.write(tmp_path / "again.genome", again.sets, "round trip")
     assert (tmp_path / "again.genome").read_text() == out.read_text()
+
+
+# -- eq. (1) and a set that never reached the goal ------------------------------------------
+def test_eq1_reads_an_unfinished_set_as_its_time_limit_times_e_to_the_w():
+    p = _params({"genome": {"unfinished_weight": 3.0}})
+    # set 0 reached the goal (100 s), set 1 timed out at the LTL's 900 s limit
+    assert network_mod.eq1_times([100.0, 900.0], p) == pytest.approx([100.0, 900.0 * math.e**3])
+    g = genome.parse(
+        "set 0 100 0\n"
+        + "".join(f"{j} 1 300 0 0 2 0 0 50\n" for j in range(8))
+        + "set 1 900 0\n"
+        + "".join(f"{j} 1 300 0 0 2 0 0 50\n" for j in range(8)),
+        "two.genome",
+    )
+    rho = p.fitness.rho
+    # mu_0 / mu_1 = (900 e^3) / 100 with the weight; 900 / 100 as the paper writes eq. (1)
+    net = Network(g, p)
+    assert net.mu[0] / net.mu[1] == pytest.approx(900.0 * math.e**3 / 100.0)
+    paper = Network(g, _params({"genome": {"unfinished_weight": 0.0}}))
+    assert paper.mu[0] / paper.mu[1] == pytest.approx(900.0 / 100.0)
+    assert sum(net.mu) == pytest.approx(1.0) and rho == 8.0

@@ -98,6 +98,7 @@ PAPER = {
     },
     "selection": {"min_score": 0.0, "keep_current": False},
     "reinforcement": {"restore": 0.0},
+    "genome": {"unfinished_weight": 0.0},
 }
 #: tau1 and tau2 of the e-puck (IR 250 and 2400: 2.90 and 0.43 cm from the sensor by Webots'
 #: table, 2.56 and 0.09 cm from the hull, the sensors sitting 3.4 mm inside it) times k = 6.3.
@@ -117,6 +118,15 @@ SENSING = {
 COMPETENT_SHARE = 0.5
 
 STEPS = (
+    Step(
+        "fitness",
+        "eq. (1)'s t for a set that never reached the goal in the LTL phase: its time limit "
+        "(the paper's t), or t e^w, the LTL's cost of a time-out that covered none of the route",
+        tuple(
+            Candidate(name, {"genome": {"unfinished_weight": w}})
+            for name, w in (("paper", 0.0), ("w=1.5", 1.5), ("w=3", 3.0))
+        ),
+    ),
     Step(
         "sensing",
         "what the sonars read (blocks 4 and 7): raw ranges or ranges from the hull, a stall "

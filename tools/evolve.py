@@ -170,7 +170,7 @@ def command_line(s: Settings, out: Path) -> str:
 
 
 #: Parameter sections the LTL phase never reads: they do not change an evolution's result.
-LTL_UNREAD = ("pioneer", "idiotypic")
+LTL_UNREAD = ("pioneer", "idiotypic", "genome")
 FINGERPRINT_TAG = "fingerprint: "
 
 

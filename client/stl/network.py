@@ -3,7 +3,10 @@
 Antibodies are the n behaviour sets of the genome; antigen j is matched by each set's behaviour
 for j. Built once (block 3) from the genome:
 
-- mu_i = 1 / ((t_i + rho c_i) sum_k 1 / (t_k + rho c_k)), eq. (1) with rho = 8 [paper];
+- mu_i = 1 / ((t_i + rho c_i) sum_k 1 / (t_k + rho c_k)), eq. (1) with rho = 8 [paper]; for
+  a set that never reached the goal in the LTL phase (its header's t is ``[ltl]
+  time_limit_s``) t_i is read as t_i e^w, w = ``[genome] unfinished_weight`` (chosen; 0 is the
+  paper's t; :func:`eq1_times`);
 - P_ij = score_ij mu_i (the paratope) [paper], changed every cycle by reinforcement;
 - I_ij = 1 where P_ij is the minimum of column j, else 0 (the idiotope) [paper], fixed. With
   tied minima the first set gets the 1 (zenstage's reading of "the element").
@@ -25,6 +28,7 @@ zenstage's reconstruction; constants k1, k2, b, k3, c_min in defaults.toml):
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -47,6 +51,18 @@ def relative_fitness(
         raise ValueError("eq. (1) needs t + rho c > 0 for every set")
     inverse = 1.0 / cost
     return inverse / inverse.sum()
+
+
+def eq1_times(task_times: list[float], params: Params) -> list[float]:
+    """The t of eq. (1) for each set: its header's task time, or t e^w for a set whose task time
+    is the LTL's time limit (it never reached the goal; w = ``[genome] unfinished_weight``).
+
+    The paper's five sets all reached the goal, so its eq. (1) never met a time-out. The LTL
+    ranks a time-out by t e^(w (1 - progress)) (``[ltl] timeout_weight``); the header keeps no
+    progress, so a set that never finished is costed as one that covered none of the route.
+    """
+    w, limit = params.genome.unfinished_weight, params.ltl.time_limit_s
+    return [t * math.exp(w) if t >= limit else t for t in task_times]
 
 
 def argmax(
@@ -101,7 +117,7 @@ class Network:
     def __init__(self, genome: Genome, params: Params) -> None:
         self.n = genome.n
         mu = relative_fitness(
-            [s.task_time for s in genome.sets],
+            eq1_times([s.task_time for s in genome.sets], params),
             [s.collisions for s in genome.sets],
             params.fitness.rho,
         )

@@ -54,6 +54,13 @@ class Fitness:
 
 
 @dataclass(frozen=True)
+class Genome:
+    """How the STL reads the genome's set headers (the LTL writes genomes, never reads this)."""
+
+    unfinished_weight: float = key(*NONNEG)
+
+
+@dataclass(frozen=True)
 class Behaviour:
     speed_min: int = key("an integer > 0", _pos)
     speed_max: int = key("an integer > 0", _pos)
@@ -155,6 +162,7 @@ class Params:
     """Every constant of the STL controller and the LTL GA, by section (see defaults.toml)."""
 
     fitness: Fitness
+    genome: Genome
     behaviour: Behaviour
     target: Target
     epuck: Epuck
