@@ -33,6 +33,11 @@ SPEC = {
     "selection": {"min_score": 0.0, "keep_current": False},
     "reinforcement": {"restore": 0.0},
 }
+#: zenstage's gate (section 2 of client/stl/README.md), selectable; the calibration kept the spec's.
+GATED = {
+    "selection": {"min_score": 1.0, "keep_current": True},
+    "reinforcement": {"restore": 0.5},
+}
 PAPER_SENSING = {"hull_relative": False, "stall_is_collision": False}
 
 
@@ -86,7 +91,7 @@ def test_spec_selection_runs_the_zero_match_antibody_the_gate_does_not():
     assert adj == pytest.approx([8.5, 0.625])
     spec.update_concentrations(adj)
     assert spec.choose(adj, 0) == 0  # the spec: set 0, although it scores 0 for antigen 0
-    gated = _net()
+    gated = _net(GATED)
     adj = gated.match(0).adjusted
     assert adj == pytest.approx([8.5, 0.625])  # S' itself is the spec's
     gated.update_concentrations(adj)
@@ -96,7 +101,7 @@ def test_spec_selection_runs_the_zero_match_antibody_the_gate_does_not():
 
 
 def test_when_every_antibody_has_failed_all_may_run_and_their_scores_come_back():
-    net = _net()
+    net = _net(GATED)
     net.reinforce(1, 0, -10.0)  # set 1 fails too: now both score 0 for antigen 0
     # restore = 0.5: each gets back half the score it started with (0 and 10)
     assert [row[0] for row in net.scores] == [0.0, 5.0]
@@ -106,13 +111,13 @@ def test_when_every_antibody_has_failed_all_may_run_and_their_scores_come_back()
     spec.reinforce(1, 0, -10.0)
     assert [row[0] for row in spec.scores] == [0.0, 0.0]
     assert spec.eligible(0) == [0, 1]  # min_score 0: every antibody may run, as in the spec
-    gate = _net({"reinforcement": {"restore": 0.0}})
+    gate = _net({"selection": GATED["selection"], "reinforcement": {"restore": 0.0}})
     gate.reinforce(1, 0, -10.0)
     assert gate.eligible(0) == [0, 1]  # no antibody at min_score: all compete again
 
 
 def test_ties_keep_the_running_antibody_instead_of_a_draw_each_cycle():
-    p = _params()
+    p = _params(GATED)
     g = genome.random_genome(np.random.default_rng(3), 4, p)
     net = Network(g, p)
     for i in range(net.n):
