@@ -293,7 +293,7 @@ def bench_loop(steps: int = 0) -> dict:
         "s1_episode": {k: round(v, 2) if isinstance(v, float) else v for k, v in episode.items()},
         "targets": {
             "overhead_vs_round_trip_max": 1.5,
-            "s1_900s_episode_wall_s_max": 5.0,
+            "s1_900s_episode_wall_s_max": 3.0,  # issue 13
         },
     }
 
