@@ -6,6 +6,7 @@ import math
 import os
 import signal
 import subprocess
+import threading
 import time
 from pathlib import Path
 
@@ -241,10 +242,18 @@ def test_ctrl_c_before_the_first_generation_is_one_line(tmp_path, short_params):
     proc = subprocess.Popen(
         [*cmd, "--workers", "2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
     )
-    time.sleep(1.5)  # past start-up, before the first generation's checkpoint
+    # past start-up (the progress bar is up), before the first generation's checkpoint; a
+    # loaded machine imports slowly, so wait for the bar rather than a fixed time
+    watchdog = threading.Timer(120, proc.kill)
+    watchdog.start()
+    seen = ""
+    while "eval" not in seen and proc.poll() is None:
+        seen += proc.stderr.read(1)
+    watchdog.cancel()
     assert not (tmp_path / "g.txt.checkpoint").exists()
     os.kill(proc.pid, signal.SIGINT)
-    _, err = proc.communicate(timeout=30)
+    _, rest = proc.communicate(timeout=30)
+    err = seen + rest
     assert proc.returncode == common.EXIT_INTERRUPTED, err
     assert "Traceback" not in err
     line = err.strip().splitlines()[-1]

@@ -509,7 +509,8 @@ def main(argv: list[str] | None = None) -> int:
     except KeyError as e:
         print(f"zenstage: {e.args[0]}", file=sys.stderr)
         return EXIT_USER_ERROR
-    except KeyboardInterrupt:
+    except KeyboardInterrupt:  # Ctrl-C before the command's own handling (e.g. while importing)
+        print(f"zenstage {args.command}: interrupted", file=sys.stderr)
         return 130
 
 

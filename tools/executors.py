@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import signal
+import threading
 from collections.abc import Callable, Iterator
 
 from .common import UserError
@@ -63,6 +64,29 @@ def _task(fn: Callable[[dict], dict], task: dict) -> dict:
     return fn(task)
 
 
+def _submit_all(pool, fn, tasks: list[dict]) -> list:
+    """Submit every task; a Ctrl-C meanwhile waits until the submits are done.
+
+    Submitting spawns the pool's workers, each started by writing its set-up data down a pipe;
+    a KeyboardInterrupt in the middle of that write leaves a half-fed child, which prints a
+    traceback of its own. So the interrupt is held (main thread only, where Python runs signal
+    handlers) and raised once every child has what it needs.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return [pool.submit(_task, fn, t) for t in tasks]
+    held: list[int] = []
+    old = signal.signal(signal.SIGINT, lambda signum, frame: held.append(signum))
+    try:
+        futures = [pool.submit(_task, fn, t) for t in tasks]
+    finally:
+        signal.signal(signal.SIGINT, old if old is not None else signal.default_int_handler)
+    if held:
+        for f in futures:
+            f.cancel()
+        raise KeyboardInterrupt
+    return futures
+
+
 class LocalExecutor(Executor):
     """A pool of spawned local processes (spawn: safe beside threads such as Zenoh's)."""
 
@@ -81,7 +105,7 @@ class LocalExecutor(Executor):
     def imap(self, fn, tasks):
         import concurrent.futures as cf
 
-        futures = [self.pool.submit(_task, fn, t) for t in tasks]
+        futures = _submit_all(self.pool, fn, tasks)
         try:
             for f in cf.as_completed(futures):
                 yield f.result()
