@@ -39,3 +39,10 @@ def test_demo_records_the_world_and_the_mind(tmp_path):
         rows[ch.entity_path] += ch.num_rows
     assert rows["/world/walls"] == 1 and rows["/mind/r0/antigen"] == 40
     assert rows["/world/robots/r0/pose"] >= 39  # the last step may end with the client
+
+
+def test_the_showcase_reaches_the_goal_with_its_default_seed(tmp_path):
+    # the README's first command: the idiotypic Pioneer, the shipped genome, S1, seed 1
+    r = run_cli("demo", "-o", str(tmp_path / "trail.png"), timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.splitlines()[0].startswith("demo: s1.world: goal at "), r.stdout

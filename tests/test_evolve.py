@@ -373,3 +373,15 @@ def test_shipped_genome_finishes_the_training_world_in_20_of_20_idiotypic_runs()
     goals = [o for o in outs if o.status == "goal"]
     times = sorted(round(o.task_time) for o in goals)
     assert len(goals) >= 20, f"{len(goals)}/20 reached the goal (times {times})"
+
+
+def test_the_shipped_genome_is_done_by_its_documented_command():
+    # genomes/README.md: the STL's defaults moved after the genome was evolved, and
+    # genomes/ltl-params.toml holds the values it was evolved with; the fingerprint in the
+    # genome's header must match what that command would make, or it would evolve again
+    r = run_cli(
+        "evolve", "--seed", "1", "--params", str(ROOT / "genomes" / "ltl-params.toml"),
+        "--out", str(ROOT / "genomes" / "epuck-evolved.txt"), timeout=120,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert "is done" in r.stderr
