@@ -6,7 +6,7 @@ obstacle below tau1 = 0.15 m, collision below tau2 = 0.04 m); Player's blob find
 target; the genome's e-puck wheel speeds (L, R) in psi/s become Position2d
 ``SetSpeed(v, omega)``.
 
-Two of zenstage's choices, each a ``[pioneer]`` parameter with the paper's reading selectable
+Three of zenstage's choices, each a ``[pioneer]`` parameter with the paper's reading selectable
 (``client/stl/README.md`` gives the evidence):
 
 - ``hull_relative``: tau1 and tau2 apply to the distance from the hull, each sonar's range less

@@ -11,6 +11,7 @@ thresholds, and block 6 of the loop combines the result with the camera's answer
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -107,7 +108,7 @@ def axle_sides(poses: Sequence[tuple[float, float, float]]) -> tuple[int, ...]:
         if x < -AXLE_TOLERANCE_M:
             out.append(SIDE_REAR)
         else:
-            out.append(SIDE_LEFT if np.sin(heading) > 0.0 else SIDE_RIGHT)
+            out.append(SIDE_LEFT if math.sin(heading) > 0.0 else SIDE_RIGHT)
     return tuple(out)
 
 
