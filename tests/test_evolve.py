@@ -240,7 +240,7 @@ def test_ctrl_c_before_the_first_generation_is_one_line(tmp_path, short_params):
     out = tmp_path / "g.txt"
     cmd = [*ZENSTAGE, "evolve", *SMALL, "--params", short_params, "--out", str(out)]
     proc = subprocess.Popen(
-        [*cmd, "--workers", "2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        [*cmd, "--workers", "2"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True
     )
     # past start-up (the progress bar is up), before the first generation's checkpoint; a
     # loaded machine imports slowly, so wait for the bar rather than a fixed time
@@ -249,11 +249,13 @@ def test_ctrl_c_before_the_first_generation_is_one_line(tmp_path, short_params):
     seen = ""
     while "eval" not in seen and proc.poll() is None:
         seen += proc.stderr.read(1)
-    watchdog.cancel()
+    time.sleep(0.5)  # the bar's own start-up (tqdm starts its monitor thread after printing)
     assert not (tmp_path / "g.txt.checkpoint").exists()
     os.kill(proc.pid, signal.SIGINT)
-    _, rest = proc.communicate(timeout=30)
-    err = seen + rest
+    # the rest through the same text stream: what it has buffered past ``seen`` is not lost
+    err = seen + proc.stderr.read()
+    watchdog.cancel()
+    proc.wait(timeout=30)
     assert proc.returncode == common.EXIT_INTERRUPTED, err
     assert "Traceback" not in err
     line = err.strip().splitlines()[-1]

@@ -72,7 +72,8 @@ def _submit_all(pool, fn, tasks: list[dict]) -> list:
     traceback of its own. So the interrupt is held (main thread only, where Python runs signal
     handlers) and raised once every child has what it needs.
     """
-    if threading.current_thread() is not threading.main_thread():
+    ignored = signal.getsignal(signal.SIGINT) == signal.SIG_IGN  # e.g. started in background
+    if ignored or threading.current_thread() is not threading.main_thread():
         return [pool.submit(_task, fn, t) for t in tasks]
     held: list[int] = []
     old = signal.signal(signal.SIGINT, lambda signum, frame: held.append(signum))
