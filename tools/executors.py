@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import signal
+import sys
 import threading
 from collections.abc import Callable, Iterator
 
@@ -17,14 +18,53 @@ class Executor:
     workers = 1
 
     def imap(self, fn: Callable[[dict], dict], tasks: list[dict]) -> Iterator[dict]:
+        """Run each task in this process. A first Ctrl-C lets the task in hand finish (its
+        result is yielded, then KeyboardInterrupt is raised): a KeyboardInterrupt raised in the
+        middle of a compiled kernel's Python callback prints a traceback of its own. A second
+        Ctrl-C stops at once."""
         for t in tasks:
-            yield fn(t)
+            with _DeferredInterrupt() as held:
+                result = fn(t)
+            yield result
+            if held.signalled:
+                raise KeyboardInterrupt
 
     def close(self) -> None:
         pass
 
     def interrupt(self) -> None:
         """Stop every task now (after Ctrl-C); ``close`` then returns at once."""
+
+
+class _DeferredInterrupt:
+    """Hold the first SIGINT while the block runs (main thread only, where Python runs signal
+    handlers; nothing is held if the process ignores SIGINT). A second one raises at once."""
+
+    NOTICE = "\nCtrl-C: stopping after the task in hand (Ctrl-C again stops now)\n"
+
+    def __init__(self) -> None:
+        self.signalled = False
+        self._old = None
+        self._active = False
+
+    def _hold(self, signum, frame) -> None:
+        if self.signalled:
+            raise KeyboardInterrupt
+        self.signalled = True
+        sys.stderr.write(self.NOTICE)
+        sys.stderr.flush()
+
+    def __enter__(self) -> _DeferredInterrupt:
+        ignored = signal.getsignal(signal.SIGINT) == signal.SIG_IGN
+        if not ignored and threading.current_thread() is threading.main_thread():
+            self._old = signal.signal(signal.SIGINT, self._hold)
+            self._active = True
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._active:
+            old = self._old if self._old is not None else signal.default_int_handler
+            signal.signal(signal.SIGINT, old)
 
 
 #: Linux's prctl option that signals a process when its parent dies.
