@@ -103,6 +103,29 @@ def test_the_same_calibration_again_runs_nothing(small_calibration):
     )
 
 
+def test_a_changed_genome_in_the_same_file_runs_again(tmp_path):
+    # a genome evolved again into the same file must not reuse the old genome's records
+    import argparse
+
+    from zenstage.tools.executors import Executor
+
+    args = argparse.Namespace(runs=1, seed=1000, limit=5.0)
+    genome = tmp_path / "g.txt"
+    genome.write_text(calibrate.GENOME.read_text())
+    first = calibrate.Calibration(args, tmp_path, Executor())
+    first.reference(str(genome))
+    assert first.ran == 2
+    again = calibrate.Calibration(args, tmp_path, Executor())
+    again.reference(str(genome))
+    assert again.ran == 0  # the same content: kept
+    g = genome_mod.read(genome)
+    genome_mod.write(genome, g.sets, "evolved again")  # other bytes in the same file
+    changed = calibrate.Calibration(args, tmp_path, Executor())
+    recs = changed.reference(str(genome))
+    assert changed.ran == 2 and len(recs) == 2
+    assert len({r["genome_sha"] for r in recs}) == 1 and recs[0]["version"]
+
+
 def test_a_competent_set_runs_alone_on_the_pioneer_under_every_sensing_candidate(tmp_path):
     import argparse
     import dataclasses

@@ -45,9 +45,17 @@ from ..client.stl import genome as genome_mod
 from ..client.stl import params as params_mod
 from ..client.stl.network import IDIOTYPIC, RL
 from . import worldgen
-from .common import EXIT_INTERRUPTED, EXIT_USER_ERROR, GENOME, UserError
+from .common import (
+    EXIT_INTERRUPTED,
+    EXIT_USER_ERROR,
+    GENOME,
+    UserError,
+    file_digest,
+    version,
+    world_digest,
+)
 from .executors import make_executor
-from .experiment import RUNS_FILE, _shown, append, pair_seed, read_done, run_job
+from .experiment import RUNS_FILE, _shown, append, pair_seed, read_done, run_job, world_path
 
 CALIBRATION = worldgen.WORLDS / "calibration"
 #: The Pioneer's calibration worlds (short name -> file).
@@ -240,15 +248,28 @@ def _jobs(
 
 
 def _key(rec: dict) -> tuple:
-    """What determines a run: the same parameters in another step are the same run."""
+    """What determines a run: the same parameters in another step are the same run. The
+    genome and the world count by content (a genome evolved again into the same file, or a
+    rewritten set-k.txt, is another run), and so does zenstage's version."""
     return (
         rec.get("params_sha"),
         rec["world"],
+        rec.get("world_sha"),
         rec["mode"],
         int(rec["run"]),
         int(rec["seed"]),
-        rec["genome"],
+        rec.get("genome_sha"),
+        rec.get("version"),
     )
+
+
+def _content(job: dict) -> dict:
+    """The content digests (and version) a job's record is kept under."""
+    return {
+        "world_sha": world_digest(str(world_path(job["world_file"]))),
+        "genome_sha": file_digest(job["genome"]),
+        "version": version(),
+    }
 
 
 def score(rs: list[dict]) -> tuple[int, float]:
@@ -277,9 +298,10 @@ class Calibration:
 
     def _run(self, jobs: list[dict], tag: dict) -> list[dict]:
         """Every job's record (from runs.jsonl when it is there already)."""
-        recs, todo = {}, []
+        recs, todo, keys = {}, [], []
         for j in jobs:
-            k = _key({**j, **tag})
+            k = _key({**j, **_content(j), **tag})
+            keys.append(k)
             if k in self.done:
                 recs[k] = self.done[k]
             else:
@@ -297,6 +319,7 @@ class Calibration:
             )
             with open(self.runs_path, "a", encoding="utf-8") as fh:
                 for rec in self.executor.imap(run_job, todo):
+                    rec.update(_content(rec))
                     rec.update(tag)
                     rec.pop("path", None)  # calibration keeps figures, not trails
                     append(fh, rec)
@@ -305,7 +328,7 @@ class Calibration:
                     self.ran += 1
                     bar.update(1)
             bar.close()
-        return [recs[_key({**j, **tag})] for j in jobs]
+        return [recs[k] for k in keys]
 
     def _params_file(self, name: str, values: dict) -> tuple[str, str]:
         """Write a candidate's parameter file; returns it and the hash of every parameter it
