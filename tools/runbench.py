@@ -5,7 +5,8 @@ time of the full default evolution (``zenstage evolve`` with its defaults, seed 
 target of 5 minutes and the ~25 minutes the paper's ref. [17] reports for Webots.
 
 experiment: the wall time of the full default experiment (S1-S3, 30 runs a mode) against the
-10-minute target, with the simulated time it covered (sim s per wall s, all workers together).
+5-minute target (issue 13), with the simulated time it covered (sim s per wall s, all
+workers together).
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from .ga import Settings, random_robot
 
 EVOLVE_TARGET_S = 300.0
 PAPER_WEBOTS_S = 25 * 60.0  # the paper's ref. [17]: about 25 minutes in Webots
-EXPERIMENT_TARGET_S = 600.0
+EXPERIMENT_TARGET_S = 300.0  # issue 13: the default experiment (180 runs, 2 workers) in 5 minutes
 #: Robots timed for the evaluations-per-second figures (chosen: a few of each worker count).
 SAMPLE_ROBOTS = 8
 
