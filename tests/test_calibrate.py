@@ -72,7 +72,7 @@ def test_a_small_calibration_runs_every_candidate_and_says_what_it_chose(small_c
     recs = [json.loads(ln) for ln in (out / "runs.jsonl").read_text().splitlines()]
     # the e-puck's reference (2 modes), each of the genome's sets alone (RL), and
     # 5 sensing candidates x 2 worlds x 2 modes (no set reaches the goal in 15 s: none is
-    # competent, so none runs alone on the Pioneer)
+    # competent, so none runs alone on the Pioneer under the chosen constants)
     n_sets = genome_mod.read(calibrate.GENOME).n
     assert len(recs) == 2 + n_sets + len(calibrate.SENSING) * 2 * 2
     assert {(r["step"], r["candidate"]) for r in recs} == {
@@ -126,7 +126,7 @@ def test_a_changed_genome_in_the_same_file_runs_again(tmp_path):
     assert len({r["genome_sha"] for r in recs}) == 1 and recs[0]["version"]
 
 
-def test_a_competent_set_runs_alone_on_the_pioneer_under_every_sensing_candidate(tmp_path):
+def test_a_competent_set_runs_alone_on_the_pioneer_under_the_chosen_constants(tmp_path):
     import argparse
     import dataclasses
 
@@ -142,14 +142,16 @@ def test_a_competent_set_runs_alone_on_the_pioneer_under_every_sensing_candidate
         {"candidate": "set-1", "outcome": "goal"},
         {"candidate": "set-1", "outcome": "timeout"},
     ]
-    recs = cal.transfer_alone(str(calibrate.GENOME), alone)
-    assert len(recs) == len(calibrate.SENSING) * len(calibrate.WORLDS)
-    assert {r["candidate"] for r in recs} == {f"{c}/set-1" for c in calibrate.SENSING}
+    chosen = calibrate.merged(calibrate.PAPER, {"pioneer": {"sonar_sides": "axle"}})
+    recs = cal.transfer_alone(str(calibrate.GENOME), alone, chosen)
+    assert len(recs) == len(calibrate.WORLDS)
+    assert {r["candidate"] for r in recs} == {"set-1"}
     assert all(r["platform"] == "pioneer" and r["mode"] == "rl" for r in recs)
     assert all(r["genome"] == str(tmp_path / "set-1.txt") for r in recs)
+    assert 'sonar_sides = "axle"' in (tmp_path / "transfer-alone.toml").read_text()
     text = "\n".join(cal.lines)
-    assert "(1)" in text and "| axle+hull+stall |" in text
-    assert len({r["params_sha"] for r in recs}) == len(calibrate.SENSING)
+    assert "(1)" in text and "| 1 | " in text
+    assert len({r["params_sha"] for r in recs}) == 1
 
 
 def test_analyze_prints_the_diagnostics_per_world_and_mode(small_calibration):

@@ -11,11 +11,11 @@ in ``worlds/calibration/training-pioneer.world`` (the e-puck's training world at
 scale) and ``worlds/calibration/clutter.world`` (three cluttered rooms), from pair seeds drawn
 from ``--seed`` (1000: apart from the experiment's 0).
 
-Before the steps, three marks to compare with: the e-puck in its own training world with the
-defaults (both modes); each behaviour set of the genome alone on the e-puck there (RL only, no
-network), which says how competent the LTL phase made every set; and each competent set alone
-on the Pioneer in the calibration worlds under every sensing candidate, which says how well one
-set translates apart from the network's mixing of sets (read, not used to choose).
+Three marks to compare with, read and not used to choose: before the steps, the e-puck in its
+own training world with the defaults (both modes) and each behaviour set of the genome alone on
+the e-puck there (RL only, no network), which says how competent the LTL phase made every set;
+after them, each competent set alone on the Pioneer in the calibration worlds under the chosen
+constants, which says how well one set translates apart from the network's mixing of sets.
 
 The choices are made one after another (``STEPS``). A step tries each of its candidates on top
 of what the steps before it chose, starting from the paper's reading of everything; the
@@ -385,10 +385,10 @@ class Calibration:
         ]
         return every
 
-    def transfer_alone(self, genome: str, alone: list[dict]) -> list[dict]:
+    def transfer_alone(self, genome: str, alone: list[dict], values: dict) -> list[dict]:
         """Each competent set alone (RL, no network) on the Pioneer in the calibration worlds,
-        under each sensing candidate: the translation of one behaviour set, apart from the
-        network's mixing of sets. A mark to read, not a choice: the steps judge the genome."""
+        under ``values`` (the constants the steps chose): the translation of one behaviour
+        set, apart from the network's mixing of sets. A mark to read, not a choice."""
         g = genome_mod.read(genome)
         competent = [
             k
@@ -396,36 +396,32 @@ class Calibration:
             if (rs := [r for r in alone if r["candidate"] == f"set-{k}"])
             and sum(r["outcome"] == "goal" for r in rs) >= COMPETENT_SHARE * len(rs)
         ]
-        sensing = next(st for st in STEPS if st.name == "sensing")
-        heads = [f"set {k}: {w}" for k in competent for w in WORLDS]
         self.lines += [
-            "## Each competent set alone on the Pioneer, RL only, under each sensing candidate",
+            "## Each competent set alone on the Pioneer, RL only, under the chosen constants",
             "",
             f"Competent: the sets that reached the e-puck's goal alone in at least "
             f"{COMPETENT_SHARE:.0%} of their runs above ({', '.join(map(str, competent)) or 'none'}"
-            ")."
-            " The cells are the translation of one set, without the network's mixing of sets.",
+            "). The cells are the translation of one set, without the network's mixing of sets.",
             "",
         ]
         if not competent:
             return []
         self.lines += [
-            "| candidate | " + " | ".join(heads) + " |",
-            "|---|" + "---|" * len(heads),
+            "| set | " + " | ".join(WORLDS) + " |",
+            "|---|" + "---|" * len(WORLDS),
         ]
+        path, sha = self._params_file("transfer-alone", values)
         every = []
-        for cand in sensing.candidates:
-            path, sha = self._params_file(f"transfer-alone-{cand.name}", merged(PAPER, cand.values))
+        for k in competent:
+            one = self.out / f"set-{k}.txt"
+            tag = {"step": "transfer-alone", "candidate": f"set-{k}", "params_sha": sha}
             cells = []
-            for k in competent:
-                one = self.out / f"set-{k}.txt"
-                tag = {"step": "transfer-alone", "candidate": f"{cand.name}/set-{k}"}
-                for world, file in WORLDS.items():
-                    jobs = _jobs(world, file, "pioneer", str(one), path, self.args, (RL,))
-                    recs = self._run(jobs, {**tag, "params_sha": sha})
-                    cells.append(_cell(recs))
-                    every += recs
-            self.lines.append(f"| {cand.name} | " + " | ".join(cells) + " |")
+            for world, file in WORLDS.items():
+                jobs = _jobs(world, file, "pioneer", str(one), path, self.args, (RL,))
+                recs = self._run(jobs, tag)
+                cells.append(_cell(recs))
+                every += recs
+            self.lines.append(f"| {k} | " + " | ".join(cells) + " |")
         self.lines.append("")
         return every
 
@@ -531,8 +527,6 @@ def main(args: argparse.Namespace) -> int:
     try:
         cal.reference(genome)
         alone = cal.sets_alone(genome)
-        if any(st.name == "sensing" for st in steps):
-            cal.transfer_alone(genome, alone)
         for s in STEPS:
             if s not in steps:  # a step not run keeps what defaults.toml says
                 base = merged(base, _defaults_for(s))
@@ -540,6 +534,7 @@ def main(args: argparse.Namespace) -> int:
             base, winner = cal.step(s, base, genome)
             chosen = merged(chosen, winner.values)
             print(f"calibrate: {s.name}: {winner.name}")
+        cal.transfer_alone(genome, alone, base)
     except KeyboardInterrupt:
         print(
             f"zenstage calibrate: interrupted; {cal.runs_path} keeps every finished run and the "
