@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import signal
@@ -17,7 +18,7 @@ from zenstage.client.stl import genome as genome_mod
 from zenstage.client.stl import params as params_mod
 from zenstage.client.stl.genome import Behaviour
 from zenstage.server import world as world_mod
-from zenstage.tools import checkpoint, common, evaluation, ga
+from zenstage.tools import checkpoint, common, evaluation, evolve, ga
 from zenstage.tools.route import Route
 
 TRAINING = str(WORLDS / "training.world")
@@ -158,6 +159,34 @@ def test_evaluation_is_a_pure_function_of_its_task(short_params):
     assert a["status"] == "timeout" and a["task_time"] == 40.0  # a time-out scores the limit
     assert 0.0 <= a["progress"] < 1.0
     assert len(a["behaviours"]) == 8
+
+
+def test_an_elite_rerun_replaces_no_behaviour(short_params):
+    # a first run may replace failing behaviours (the RL-assisted part); an elite's re-run runs
+    # its set as it is, so the goals that certify it certify the set the file will store
+    p = params_mod.load(short_params)
+    assert p.ltl.elite_replaces is False
+    robot = next(
+        r
+        for r in (ga.random_robot(np.random.default_rng(k), p) for k in range(50))
+        if evaluation.evaluate(evaluation.make_task([0, 0], (TRAINING,), short_params, 17, r))[
+            "replacements"
+        ]
+    )
+    first = evaluation.evaluate(evaluation.make_task([0, 0], (TRAINING,), short_params, 17, robot))
+    assert first["replacements"] > 0
+    frozen = evaluation.make_task([0, 0], (TRAINING,), short_params, 17, robot, replace=False)
+    rerun = evaluation.evaluate(frozen)
+    assert rerun["replacements"] == 0
+    kept = [ga.row_behaviour(r) for r in rerun["behaviours"]]
+    strip = lambda bs: [dataclasses.replace(b, score=0.0) for b in bs]  # noqa: E731
+    assert strip(kept) == strip(robot.behaviours)  # only the scores moved
+    # the evolution asks for it: a robot's first evaluation replaces, an elite's does not
+    s = ga.Settings((TRAINING,), 1, 2, 0.05, 3, short_params)
+    pops = ga.initial_populations(s, p)
+    pops[0].robots[1].evaluations = 1  # an elite carried over, due again
+    tasks = evolve._tasks(s, pops, p)
+    assert [t["replace"] for t in tasks] == [True, False]
 
 
 # -- the command -----------------------------------------------------------------------------

@@ -70,11 +70,21 @@ def world_digest(file: str) -> str:
         raise UserError(str(e)) from None
 
 
+#: Keys added after results were made with them in effect implicitly: at this value a key does
+#: what the code did before it existed, so it leaves a digest as it was (a genome evolved before
+#: the key keeps its fingerprint). (section, key) -> that value.
+BEFORE_KEY = {("ltl", "elite_replaces"): True}
+
+
 @functools.cache
 def params_digest(params: str | None, skip: tuple[str, ...] = ()) -> str:
     """Content hash of the parameters in effect (defaults.toml with ``params`` over it),
-    leaving out the sections in ``skip`` (those a phase never reads)."""
+    leaving out the sections in ``skip`` (those a phase never reads) and any key of
+    ``BEFORE_KEY`` at its before-the-key value."""
     from ..client.stl import params as params_mod
 
     d = {k: v for k, v in dataclasses.asdict(params_mod.load(params)).items() if k not in skip}
+    for (section, key), value in BEFORE_KEY.items():
+        if section in d and d[section].get(key, value) == value:
+            d[section].pop(key, None)
     return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]

@@ -65,7 +65,8 @@ def evaluate(task: dict) -> dict:
     """Run one robot in each of its worlds (in-process) and return its outcome and behaviours.
 
     ``task``: worlds (files), params (a file or None), seed, behaviours (rows of file fields),
-    robot (name in the worlds) and key (returned unchanged). Pure function of ``task``: each
+    robot (name in the worlds), replace (False: no behaviour is replaced, the set runs as it
+    is; default True) and key (returned unchanged). Pure function of ``task``: each
     world is reset from the seed, the controller's generator is seeded from it too. The robot
     runs the worlds one after the other (in the given order for an even seed, reversed for an
     odd one) and carries what a run leaves (replaced behaviours, scores) into the next.
@@ -78,7 +79,14 @@ def evaluate(task: dict) -> dict:
     behaviours = [row_behaviour(r) for r in task["behaviours"]]
     runs = []
     for world in worlds:
-        run = _evaluate_in(world, task.get("params"), seed, behaviours, task.get("robot", "r0"))
+        run = _evaluate_in(
+            world,
+            task.get("params"),
+            seed,
+            behaviours,
+            task.get("robot", "r0"),
+            bool(task.get("replace", True)),
+        )
         behaviours = run.pop("final")
         runs.append(run)
     k = len(runs)
@@ -105,9 +113,15 @@ def evaluate(task: dict) -> dict:
 
 
 def _evaluate_in(
-    world: str, params: str | None, seed: int, behaviours: list[Behaviour], name: str
+    world: str,
+    params: str | None,
+    seed: int,
+    behaviours: list[Behaviour],
+    name: str,
+    replace: bool = True,
 ) -> dict:
-    """One run of the robot with ``behaviours`` in ``world``: its figures and final behaviours."""
+    """One run of the robot with ``behaviours`` in ``world``: its figures and final behaviours.
+    Without ``replace`` a behaviour whose score falls below ``[ltl] replace_below`` stays."""
     from ..client.platforms.epuck import EpuckRobot
     from ..client.stl import loop
     from ..proxies import PlayerClient
@@ -125,7 +139,7 @@ def _evaluate_in(
     def replace_poor(net: Network, i: int, j: int, reward: float, rng: np.random.Generator) -> None:
         if j == TARGET_UNSEEN and reward == 0.0:
             net.reinforce(i, j, unseen_penalty)  # still nothing in sight
-        if net.scores[i][j] < below:
+        if replace and net.scores[i][j] < below:
             net.replace(i, j, genome_mod.random_behaviour(j, rng, p, initial))
             replaced[0] += 1
 
@@ -156,7 +170,12 @@ def _evaluate_in(
 
 
 def make_task(
-    key: list, worlds: tuple[str, ...], params: str | None, seed: int, robot: Robot
+    key: list,
+    worlds: tuple[str, ...],
+    params: str | None,
+    seed: int,
+    robot: Robot,
+    replace: bool = True,
 ) -> dict:
     """What :func:`evaluate` takes: plain data, so it pickles to any worker."""
     return {
@@ -165,4 +184,5 @@ def make_task(
         "params": params,
         "seed": seed,
         "behaviours": [behaviour_row(b) for b in robot.behaviours],
+        "replace": replace,
     }

@@ -95,10 +95,19 @@ class Result:
     wall_s: float
 
 
-def _tasks(s: Settings, pops: list[Population]) -> list[dict]:
-    """The evaluations the active populations' new robots need."""
+def _tasks(s: Settings, pops: list[Population], p: params_mod.Params) -> list[dict]:
+    """The evaluations the active populations' new robots need. A robot's first run may
+    replace behaviours (the RL-assisted part); an elite's re-run, unless ``[ltl]
+    elite_replaces``, runs its set as it is, so its goals certify the set the file stores."""
     return [
-        make_task([q.index, k], s.worlds, s.params, eval_seed(s.seed, q.index, q.generation, k), r)
+        make_task(
+            [q.index, k],
+            s.worlds,
+            s.params,
+            eval_seed(s.seed, q.index, q.generation, k),
+            r,
+            replace=r.evaluations == 0 or p.ltl.elite_replaces,
+        )
         for q in pops
         if not q.done
         for k, r in enumerate(q.robots)
@@ -119,7 +128,7 @@ def evolve(
     t0 = time.perf_counter()
     n_eval = 0
     while not all(q.done for q in pops):
-        tasks = _tasks(s, pops)
+        tasks = _tasks(s, pops, p)
         for res in executor.imap(evaluate, tasks):
             qi, k = res["key"]
             pops[qi].robots[k].absorb(res)

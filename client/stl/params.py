@@ -149,6 +149,7 @@ class Ltl:
     unseen_penalty: float = key("a number <= 0", lambda x: x <= 0)
     elite: int = key("an integer >= 0", _nonneg)
     reevaluate_elite: bool = key()
+    elite_replaces: bool = key()
     converge_runs: int = key("an integer >= 1", _at_least_1)
     restart_generations: int = key("an integer >= 1", _at_least_1)
     max_generations: int = key("an integer >= 1", _at_least_1)
