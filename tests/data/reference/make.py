@@ -10,6 +10,15 @@ World API that predates the kind registry, so the same script ran on the code be
 
 ``sim.json`` beside this file was made that way (before issue 12's registry, scene and
 sensing); ``tests/test_reference.py`` checks today's code gives the same digests.
+
+Regenerated on 2026-12-18 with unchanged simulation code (no commit since the last green CI
+touched server/, worlds/ or proxies/): on that day's fresh install (numpy 2.4.6, pymunk 7.4.0,
+opencv-python-headless 5.1.0.95, scipy 1.17.1, numba 0.68.1, an AMD EPYC without AVX-512)
+every Pioneer world's digest differed from the old file while the e-puck worlds' matched, with
+both casters; pymunk 7.3.1 or OpenCV 4.14 alone did not bring the old digests back. The
+digests are bit-exact, so they hold for one machine and library set: after such drift, check
+that nothing under server/ changed, then run ``python tests/data/reference/make.py >
+tests/data/reference/sim.json``.
 """
 
 from __future__ import annotations
