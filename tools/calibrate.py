@@ -298,9 +298,17 @@ class Calibration:
 
     def _run(self, jobs: list[dict], tag: dict) -> list[dict]:
         """Every job's record (from runs.jsonl when it is there already)."""
+        contents: dict[tuple[str, str], dict] = {}  # one digest per world and genome file
+
+        def content(job: dict) -> dict:
+            at = (job["world_file"], job["genome"])
+            if at not in contents:
+                contents[at] = _content(job)
+            return contents[at]
+
         recs, todo, keys = {}, [], []
         for j in jobs:
-            k = _key({**j, **_content(j), **tag})
+            k = _key({**j, **content(j), **tag})
             keys.append(k)
             if k in self.done:
                 recs[k] = self.done[k]
@@ -319,7 +327,7 @@ class Calibration:
             )
             with open(self.runs_path, "a", encoding="utf-8") as fh:
                 for rec in self.executor.imap(run_job, todo):
-                    rec.update(_content(rec))
+                    rec.update(content(rec))
                     rec.update(tag)
                     rec.pop("path", None)  # calibration keeps figures, not trails
                     append(fh, rec)

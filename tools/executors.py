@@ -37,22 +37,27 @@ class Executor:
 
 
 class _DeferredInterrupt:
-    """Hold the first SIGINT while the block runs (main thread only, where Python runs signal
-    handlers; nothing is held if the process ignores SIGINT). A second one raises at once."""
+    """Hold SIGINT while the block runs (main thread only, where Python runs signal handlers;
+    nothing is held if the process ignores SIGINT, e.g. started in background). ``signalled``
+    says whether one came. With ``second_stops`` a second SIGINT raises at once; ``notice``
+    is printed at the first."""
 
     NOTICE = "\nCtrl-C: stopping after the task in hand (Ctrl-C again stops now)\n"
 
-    def __init__(self) -> None:
+    def __init__(self, notice: str | None = NOTICE, second_stops: bool = True) -> None:
+        self.notice = notice
+        self.second_stops = second_stops
         self.signalled = False
         self._old = None
         self._active = False
 
     def _hold(self, signum, frame) -> None:
-        if self.signalled:
+        if self.signalled and self.second_stops:
             raise KeyboardInterrupt
+        if not self.signalled and self.notice:
+            sys.stderr.write(self.notice)
+            sys.stderr.flush()
         self.signalled = True
-        sys.stderr.write(self.NOTICE)
-        sys.stderr.flush()
 
     def __enter__(self) -> _DeferredInterrupt:
         ignored = signal.getsignal(signal.SIGINT) == signal.SIG_IGN
@@ -109,19 +114,12 @@ def _submit_all(pool, fn, tasks: list[dict]) -> list:
 
     Submitting spawns the pool's workers, each started by writing its set-up data down a pipe;
     a KeyboardInterrupt in the middle of that write leaves a half-fed child, which prints a
-    traceback of its own. So the interrupt is held (main thread only, where Python runs signal
-    handlers) and raised once every child has what it needs.
+    traceback of its own. So every interrupt is held and raised once each child has what it
+    needs.
     """
-    ignored = signal.getsignal(signal.SIGINT) == signal.SIG_IGN  # e.g. started in background
-    if ignored or threading.current_thread() is not threading.main_thread():
-        return [pool.submit(_task, fn, t) for t in tasks]
-    held: list[int] = []
-    old = signal.signal(signal.SIGINT, lambda signum, frame: held.append(signum))
-    try:
+    with _DeferredInterrupt(notice=None, second_stops=False) as held:
         futures = [pool.submit(_task, fn, t) for t in tasks]
-    finally:
-        signal.signal(signal.SIGINT, old if old is not None else signal.default_int_handler)
-    if held:
+    if held.signalled:
         for f in futures:
             f.cancel()
         raise KeyboardInterrupt
