@@ -356,7 +356,7 @@ def test_shipped_genome_records_its_command_and_version():
     text = SHIPPED.read_text()
     assert (
         "# command: zenstage evolve --world worlds/training.world worlds/training-mirror.world "
-        "--populations 5 --size 10" in text
+        "--populations 5 --size 20" in text
     )
     assert "# fingerprint: {" in text
     assert "--mutation 0.05 --seed" in text
@@ -407,11 +407,10 @@ def test_shipped_genome_finishes_the_training_world_in_20_of_20_idiotypic_runs()
 
 
 def test_the_shipped_genome_is_done_by_its_documented_command():
-    # genomes/README.md: the STL's defaults moved after the genome was evolved, and
-    # genomes/ltl-params.toml holds the values it was evolved with; the fingerprint in the
-    # genome's header must match what that command would make, or it would evolve again
+    # genomes/README.md: the fingerprint in the genome's header must match what its command
+    # makes under today's defaults, or the command would evolve it again
     r = run_cli(
-        "evolve", "--seed", "1", "--params", str(ROOT / "genomes" / "ltl-params.toml"),
+        "evolve", "--seed", "1", "--size", "20",
         "--out", str(ROOT / "genomes" / "epuck-evolved.txt"), timeout=120,
     )  # fmt: skip
     assert r.returncode == 0, r.stderr
