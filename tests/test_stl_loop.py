@@ -80,11 +80,12 @@ def test_pinned_robot_idiotypic_switches_sooner(write_world):
     world = write_world(PINNED_WORLD, "pinned.world")
     g = genome.parse(PINNED_GENOME, "pinned.genome")
     cycles = {}
-    # the case was worked out with b = 0.002 (the calibrated 0.008 switches one cycle later)
+    # the case was worked out with k1 = 0.05, b = 0.002 (with the calibrated k1 = 0.01 and
+    # b = 0.002 it switches one cycle later)
     import dataclasses
 
     d = params.defaults()
-    p = dataclasses.replace(d, idiotypic=dataclasses.replace(d.idiotypic, b=0.002))
+    p = dataclasses.replace(d, idiotypic=dataclasses.replace(d.idiotypic, k1=0.05, b=0.002))
     for mode in ("idiotypic", "rl"):
         lines = _run_log(world, g, "pioneer", mode, seed=1, cycles=12, p=p)
         assert lines[0]["antibody"] == 0, "both modes start with the greedy choice"
