@@ -43,11 +43,14 @@ class FusedPlan:
     parts: tuple[Part, ...]
     z: np.ndarray | None = None  # (R,) ray heights (the compiled caster's batch)
     kind: np.ndarray | None = None  # (R,) ray kinds (the compiled caster's batch)
+    #: every ray is carried by the one robot that has a body: a ray never hits its own robot,
+    #: so no ray can hit a moving segment (one robot alone in its world)
+    own_bodies_only: bool = False
 
     @property
     def static_only(self) -> bool:
         """Every segment the batch can hit is static: robot bodies need not move for it."""
-        return self.mask is not None and self.mask[2] is not None
+        return self.own_bodies_only or (self.mask is not None and self.mask[2] is not None)
 
 
 class Sensing:
@@ -81,14 +84,17 @@ class Sensing:
         arrays = [p.array for p in parts]
         compiled = getattr(self.caster, "compiled", False)
         if compiled:  # one call casts any number of rays of any kinds
+            slot = np.concatenate([a.slot for a in arrays])
+            bodies = np.unique(self.caster.templates.slot)
             return FusedPlan(
                 np.vstack([a.local for a in arrays]),
-                np.concatenate([a.slot for a in arrays]),
+                slot,
                 np.concatenate([a.length for a in arrays]),
                 None,
                 tuple(parts),
                 np.concatenate([a.z for a in arrays]),
                 np.concatenate([np.full(len(a.local), a.ray_kind) for a in arrays]),
+                len(bodies) == 0 or (len(bodies) == 1 and bool(np.all(slot == bodies[0]))),
             )
         self.caster.update(start_poses)
         if n * len(self.caster.current.edges) > raycast.BRUTE_FORCE_MAX_PAIRS:

@@ -111,3 +111,20 @@ def test_the_compiled_painter_paints_the_numpy_painters_images():
             assert np.array_equal(a, b)
             painted += int((a != cams._background[0]).any())
     assert painted > 100  # most views show something
+
+
+def test_a_robot_alone_needs_no_moving_bodies_and_reads_the_same():
+    # one robot in its world: its rays never hit its own body, so sensing skips placing the
+    # bodies; with a second robot they are placed. Readings equal the numpy reference's.
+    one = world_mod.load(ROOT / "worlds" / "s1.world", 3, "compiled")
+    assert one.sensors.fused.static_only
+    ref = world_mod.load(ROOT / "worlds" / "s1.world", 3, "numpy")
+    for w in (one, ref):
+        w.set_speed("r0", 0.3, 0.0, 0.4)
+        for _ in range(40):
+            w.step()
+    assert one.state_hash() == ref.state_hash()
+    a, b = one.sensors.array_of("ranger"), ref.sensors.array_of("ranger")
+    assert np.allclose(a.values, b.values, rtol=REL, atol=1e-12)
+    two = world_mod.load(STAGE_WORLDS / "simple.world", 0, "compiled")
+    assert len(two.positions) > 1 and not two.sensors.fused.static_only
