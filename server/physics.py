@@ -154,6 +154,11 @@ class Physics:
     def _static_clearance(self, xy: np.ndarray) -> np.ndarray:
         if self.grid is None:
             return np.full(len(xy), np.inf)
+        if len(xy) == 1:  # one robot: scalar arithmetic, a tenth of the array calls' cost
+            i = math.floor((float(xy[0, 0]) - self.grid_origin[0]) / self.grid_cell)
+            j = math.floor((float(xy[0, 1]) - self.grid_origin[1]) / self.grid_cell)
+            h, w = self.grid.shape
+            return np.array([self.grid[j, i] if 0 <= i < w and 0 <= j < h else np.inf])
         ij = np.floor((xy - self.grid_origin) / self.grid_cell).astype(np.int64)
         h, w = self.grid.shape
         inside = (ij[:, 0] >= 0) & (ij[:, 0] < w) & (ij[:, 1] >= 0) & (ij[:, 1] < h)

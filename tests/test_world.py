@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import BOT_DEFINE, STAGE_WORLDS, run_cli
+from conftest import BOT_DEFINE, ROOT, STAGE_WORLDS, run_cli
 from zenstage.server import world as world_mod
 from zenstage.server.models.ranger import RangerModel
 from zenstage.server.worldfile import WorldFileError
@@ -283,3 +283,17 @@ def test_unknown_robot_is_a_clear_error(write_world):
     r = run_cli("sim", path, "--robot", "nobody", "--steps", "1")
     assert r.returncode == 2
     assert r.stderr.strip() == 'zenstage: unknown robot "nobody" (known: r0)'
+
+
+def test_one_robots_static_clearance_equals_the_array_path():
+    # physics._static_clearance takes a scalar path for one robot: the same cells, the same
+    # values, inf outside the grid
+    w = world_mod.load(ROOT / "worlds" / "s1.world", 0)
+    ph = w.physics
+    rng = np.random.default_rng(4)
+    x0, y0, x1, y1 = w.bounds()
+    pts = np.column_stack([rng.uniform(x0 - 2, x1 + 2, 500), rng.uniform(y0 - 2, y1 + 2, 500)])
+    many = ph._static_clearance(pts)
+    one = np.array([ph._static_clearance(p[None, :])[0] for p in pts])
+    assert np.array_equal(many, one)
+    assert np.isinf(one).any() and np.isfinite(one).any()
