@@ -80,12 +80,16 @@ def test_pinned_robot_idiotypic_switches_sooner(write_world):
     world = write_world(PINNED_WORLD, "pinned.world")
     g = genome.parse(PINNED_GENOME, "pinned.genome")
     cycles = {}
-    # the case was worked out with k1 = 0.05, b = 0.002 (with the calibrated k1 = 0.01 and
-    # b = 0.002 it switches one cycle later)
+    # the case was worked out with k1 = 0.05, b = 0.002 and eq. (2)/(3) (pinned here: the
+    # calibrated constants may move; with k1 = 0.01 it switches one cycle later)
     import dataclasses
 
     d = params.defaults()
-    p = dataclasses.replace(d, idiotypic=dataclasses.replace(d.idiotypic, k1=0.05, b=0.002))
+    p = dataclasses.replace(
+        d,
+        idiotypic=dataclasses.replace(d.idiotypic, k1=0.05, b=0.002),
+        pioneer=dataclasses.replace(d.pioneer, kinematics="paper"),
+    )
     for mode in ("idiotypic", "rl"):
         lines = _run_log(world, g, "pioneer", mode, seed=1, cycles=12, p=p)
         assert lines[0]["antibody"] == 0, "both modes start with the greedy choice"

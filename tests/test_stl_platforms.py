@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import pytest
@@ -16,11 +17,13 @@ from zenstage.server import world as world_mod
 from zenstage.server.inprocess import InProcessTransport
 
 P = params.load()
+#: eq. (2)/(3) as the paper gives them (the defaults choose the similar kinematics)
+PAPER = dataclasses.replace(P, pioneer=dataclasses.replace(P.pioneer, kinematics="paper"))
 
 
 def test_eq2_eq3_straight():
     # v = psi r_p (R + L) / 2 = 0.00683 * 0.095 * 1074 / 2 = 0.348432 m/s; omega = 0
-    v, omega = wheel_speeds_to_velocity(537, 537, P.pioneer)
+    v, omega = wheel_speeds_to_velocity(537, 537, PAPER.pioneer)
     assert round(v, 4) == 0.3484
     assert omega == 0.0
 
@@ -36,7 +39,7 @@ def test_eq2_eq3_straight():
     ],
 )
 def test_eq2_eq3_turns(left: float, right: float, v: float, omega: float):
-    got = wheel_speeds_to_velocity(left, right, P.pioneer)
+    got = wheel_speeds_to_velocity(left, right, PAPER.pioneer)
     assert got == pytest.approx((v, omega), abs=1e-6)
 
 
@@ -53,7 +56,7 @@ def _client(world: str, seed: int = 0) -> PlayerClient:
 
 
 def test_pioneer_execute_converts_and_sets_position2d_speed():
-    bot = PioneerRobot(_client(str(WORLDS / "s1.world")), P)
+    bot = PioneerRobot(_client(str(WORLDS / "s1.world")), PAPER)
     bot.position = _Recorder()
     bot.Execute(537, 537)
     bot.Execute(0, 100)
@@ -70,7 +73,7 @@ def test_epuck_execute_passes_psi_per_second_to_the_wheels():
 
 def test_pioneer_in_s1_reads_sonar_and_sees_m1():
     c = _client(str(WORLDS / "s1.world"))
-    bot = PioneerRobot(c, P)
+    bot = PioneerRobot(c, PAPER)  # eq. (2)'s speed below
     bot.InitializeRobot()
     s = bot.ReadSensors()
     assert len(s.raw) == 16 and s.proximity.level == LEVEL_NONE

@@ -261,7 +261,8 @@ def test_sonar_insets_are_measured_to_the_hull():
 def test_kinematics_paper_and_similar():
     p = params.defaults().pioneer
     psi, re, ae = p.psi_rad, p.epuck_wheel_radius_m, p.epuck_axle_m
-    v, w = pioneer.wheel_speeds_to_velocity(300.0, 500.0, p.__class__(**{**p.__dict__}))
+    paper = p.__class__(**{**p.__dict__, "kinematics": "paper"})
+    v, w = pioneer.wheel_speeds_to_velocity(300.0, 500.0, paper)
     assert v == pytest.approx(psi * p.wheel_radius_m * 400.0)  # eq. (2)
     assert w == pytest.approx(p.zeta * psi * re * 200.0 / ae)  # eq. (3)
     sim = p.__class__(**{**p.__dict__, "kinematics": "similar", "similarity_tau": 2.0})
