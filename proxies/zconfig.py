@@ -1,7 +1,8 @@
 """The one builder of Zenoh configurations, for servers and clients alike.
 
 zenstage's defaults are safe: loopback-only endpoints, multicast scouting off (no UDP on
-224.0.0.224 and no port on 0.0.0.0), gossip on for a router, nothing else. A
+224.0.0.224 and no port on 0.0.0.0), gossip on for a router, and Zenoh's low-latency unicast
+transport (``LOWLATENCY``: a lockstep step is one small message each way). A
 ``--zenoh-config FILE`` (Zenoh's JSON5: routers, TLS, authentication, access control) is
 merged *over* those defaults, key by key: what the file says wins, what it does not say keeps
 zenstage's value (so ``{}`` changes nothing, and a TLS file need not repeat the scouting
@@ -24,6 +25,14 @@ import zenoh
 _LOCATOR = re.compile(r"(tcp|udp|tls|quic|ws)/(\[[^\]]+\]|[^/:\[\]]+):([0-9]+)(#.*)?")
 #: Addresses that only this machine can reach.
 LOOPBACK = ("127.0.0.1", "localhost", "[::1]")
+
+
+#: Chosen: Zenoh's low-latency unicast transport (no batching, QoS off, which it requires).
+#: Measured 2026-12-18, 3 alternating pairs of 900 s S1 lockstep episodes: 8.3-9.3 s wall
+#: against 9.7-10.1 s with Zenoh's default transport, and about a fifth less CPU for a raw
+#: round trip (112-140 us against 144-183 us a side). Zenoh negotiates it per link: a peer
+#: without it still connects. A config file that turns QoS on gets the default transport.
+LOWLATENCY = {"unicast": {"lowlatency": True, "qos": {"enabled": False}}}
 
 
 class ConfigError(ValueError):
@@ -58,6 +67,7 @@ def defaults(mode: str) -> dict[str, Any]:
     d: dict[str, Any] = {"mode": mode, "scouting": {"multicast": {"enabled": False}}}
     if mode == "router":  # routers tell each other about peers; a client needs none
         d["scouting"]["gossip"] = {"enabled": True}
+    d["transport"] = json.loads(json.dumps(LOWLATENCY))
     return d
 
 
@@ -97,7 +107,12 @@ def settings(
     """The merged settings (a dict) a session gets; :func:`config` builds them."""
     d = defaults(mode)
     if file:
-        d = merge(d, read_file(file))
+        own = read_file(file)
+        d = merge(d, own)
+        unicast = own.get("transport", {}).get("unicast", {})
+        if isinstance(unicast, dict) and "lowlatency" not in unicast:
+            if (unicast.get("qos") or {}).get("enabled") is True:  # QoS wanted: Zenoh's default
+                d["transport"]["unicast"]["lowlatency"] = False
     d["mode"] = mode
     for what, endpoints in (("listen", listen), ("connect", connect)):
         if endpoints:

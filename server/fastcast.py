@@ -20,6 +20,9 @@ Layout:
   cell size, spanning wherever the robots are;
 - a ray clipped to a grid's box walks its cells, testing each segment once (a per-ray stamp),
   and stops once its nearest hit lies before the next cell boundary.
+- the per-ray helpers are inlined (``inline="always"``): a call that passes two dozen arrays
+  took about 40% of a 128-ray cast (one S1 Pioneer, 2026-12-18: 64 -> 38 us a cast in an
+  alternating A/B, the same answers).
 """
 
 from __future__ import annotations
@@ -91,7 +94,7 @@ def _place(templates, tslot, poses, out):
         out[e, 3] = py + x1 * s + y1 * c
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _clip(ox, oy, dx, dy, length, x0, y0, x1, y1):
     """The part [t0, t1] of a ray inside a box; t0 > t1 when it misses."""
     t0, t1 = 0.0, length
@@ -114,7 +117,7 @@ def _clip(ox, oy, dx, dy, length, x0, y0, x1, y1):
     return t0, t1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _hit(ox, oy, dx, dy, length, e):
     """The reference's intersection (raycast.RayCaster._intersect): distance, or inf."""
     ex, ey = e[2] - e[0], e[3] - e[1]
@@ -129,7 +132,7 @@ def _hit(ox, oy, dx, dy, length, e):
     return np.inf
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _walk(r, ox, oy, dx, dy, length, z, slot, kind, edges, base, vis, sslot, zmin, zmax,
           anyz, grid, start, items, stamp, mode, best, best_s, hits_t, hits_s, nh):  # fmt: skip
     """One ray through one grid.
@@ -205,7 +208,7 @@ def _walk(r, ox, oy, dx, dy, length, z, slot, kind, edges, base, vis, sslot, zmi
     return best, best_s, nh
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _first_one(r, ox, oy, ang, length, z, slot, kind, s_edges, vis, sslot, zmin, zmax, anyz,
                sg, s_start, s_items, m_edges, m_base, mg, m_start, m_items, stamp, dummy_t,
                dummy_s):  # fmt: skip
@@ -391,7 +394,9 @@ class CompiledCaster:
 
     def _run(self, rays: Rays, fn):
         n = len(rays.ox)
-        kind = np.ascontiguousarray(np.broadcast_to(np.asarray(rays.kind, np.int64), (n,)))
+        kind = rays.kind
+        if not (isinstance(kind, np.ndarray) and kind.dtype == np.int64 and kind.shape == (n,)):
+            kind = np.ascontiguousarray(np.broadcast_to(np.asarray(kind, np.int64), (n,)))
         self._stamp[:] = -1
         return fn(
             np.ascontiguousarray(rays.ox, dtype=float),

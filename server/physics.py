@@ -151,14 +151,20 @@ class Physics:
         self.grid_origin = (x0, y0)
         self.grid_cell = cell
 
+    def _clearance_at(self, x: float, y: float) -> float:
+        """One point's lower bound on its distance to any static edge (scalar arithmetic)."""
+        if self.grid is None:
+            return math.inf
+        i = math.floor((x - self.grid_origin[0]) / self.grid_cell)
+        j = math.floor((y - self.grid_origin[1]) / self.grid_cell)
+        h, w = self.grid.shape
+        return float(self.grid[j, i]) if 0 <= i < w and 0 <= j < h else math.inf
+
     def _static_clearance(self, xy: np.ndarray) -> np.ndarray:
         if self.grid is None:
             return np.full(len(xy), np.inf)
         if len(xy) == 1:  # one robot: scalar arithmetic, a tenth of the array calls' cost
-            i = math.floor((float(xy[0, 0]) - self.grid_origin[0]) / self.grid_cell)
-            j = math.floor((float(xy[0, 1]) - self.grid_origin[1]) / self.grid_cell)
-            h, w = self.grid.shape
-            return np.array([self.grid[j, i] if 0 <= i < w and 0 <= j < h else np.inf])
+            return np.array([self._clearance_at(float(xy[0, 0]), float(xy[0, 1]))])
         ij = np.floor((xy - self.grid_origin) / self.grid_cell).astype(np.int64)
         h, w = self.grid.shape
         inside = (ij[:, 0] >= 0) & (ij[:, 0] < w) & (ij[:, 1] >= 0) & (ij[:, 1] < h)
@@ -195,6 +201,11 @@ class Physics:
     def move(self, old: np.ndarray, new: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Accept or refuse each robot's move; returns (poses, stalled)."""
         n = len(old)
+        if n == 1 and self.broadphase:  # one robot far from everything: no array work at all
+            (ox, oy, _), (nx, ny, _) = old.tolist()[0], new.tolist()[0]
+            reach = float(self.radius[0]) + float(np.hypot(nx - ox, ny - oy))
+            if not self.active[0] or self._clearance_at(ox, oy) > reach:
+                return new.copy(), np.zeros(1, dtype=bool)
         out = new.copy()
         stalled = np.zeros(n, dtype=bool)
         if n == 0:

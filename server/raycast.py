@@ -29,6 +29,7 @@ from .rays import (  # noqa: F401  (re-exported: the sensors' one import)
     Hits,
     Rays,
     Segments,
+    one_robot,
     place_rays,
     ray_fan,
 )

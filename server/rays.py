@@ -114,15 +114,26 @@ def ray_fan(fov: float, samples: int) -> np.ndarray:
     return -fov / 2.0 + np.arange(samples) * (fov / (samples - 1))
 
 
+def one_robot(slot: np.ndarray) -> int | None:
+    """The slot that carries every ray, if one robot carries them all (else None)."""
+    if len(slot) and slot[0] >= 0 and slot[0] == slot[-1] and np.all(slot == slot[0]):
+        return int(slot[0])
+    return None
+
+
 def place_rays(
-    local: np.ndarray, slot: np.ndarray, poses: np.ndarray
+    local: np.ndarray, slot: np.ndarray, poses: np.ndarray, robot: int | None = -1
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Ray origins and headings (R, 3) given in their robot's frame -> world coordinates.
 
     Rows with ``slot`` -1 belong to sensors on static models and are already in world frame.
+    ``robot`` is :func:`one_robot` of ``slot`` when the caller has it (a plan made once), -1
+    to work it out here.
     """
-    if len(slot) and slot[0] >= 0 and slot[0] == slot[-1] and np.all(slot == slot[0]):
-        px, py, pa = poses[slot[0]].tolist()  # one robot: scalar pose, four array operations
+    if robot == -1:
+        robot = one_robot(slot)
+    if robot is not None:
+        px, py, pa = poses[robot].tolist()  # one robot: scalar pose, four array operations
         c, s = math.cos(pa), math.sin(pa)
         lx, ly = local[:, 0], local[:, 1]
         return px + lx * c - ly * s, py + lx * s + ly * c, local[:, 2] + pa

@@ -46,6 +46,8 @@ class FusedPlan:
     #: every ray is carried by the one robot that has a body: a ray never hits its own robot,
     #: so no ray can hit a moving segment (one robot alone in its world)
     own_bodies_only: bool = False
+    #: the slot that carries every ray (``rays.one_robot``), worked out once
+    robot: int | None = None
 
     @property
     def static_only(self) -> bool:
@@ -70,6 +72,7 @@ class Sensing:
             if hasattr(a, "prepare"):
                 a.prepare(caster, start_poses)
         self.fused = self._fuse(start_poses)
+        self._others = [a for a in arrays.values() if hasattr(a, "prepare")]
 
     def _fuse(self, start_poses: np.ndarray) -> FusedPlan | None:
         """One mask matrix for every first-hit array's rays, when the world is small."""
@@ -95,6 +98,7 @@ class Sensing:
                 np.concatenate([a.z for a in arrays]),
                 np.concatenate([np.full(len(a.local), a.ray_kind) for a in arrays]),
                 len(bodies) == 0 or (len(bodies) == 1 and bool(np.all(slot == bodies[0]))),
+                raycast.one_robot(slot),
             )
         self.caster.update(start_poses)
         if n * len(self.caster.current.edges) > raycast.BRUTE_FORCE_MAX_PAIRS:
@@ -114,17 +118,18 @@ class Sensing:
             rays.length,
             self.caster.fused_plan(self.caster.static_mask(rays)),
             tuple(parts),
+            robot=raycast.one_robot(rays.slot),
         )
 
     def sense(self, poses: np.ndarray, rng: np.random.Generator) -> None:
         """Every sensor's data for ``poses`` (done after each step)."""
         plan = self.fused
         fused_static = plan is not None and plan.static_only
-        others = [a for a in self.arrays.values() if hasattr(a, "prepare")]
+        others = self._others
         if not fused_static or any(a.needs_moving_bodies for a in others):
             self.caster.update(poses)  # robot bodies are seen by someone: move them
         if plan is not None:
-            ox, oy, ang = raycast.place_rays(plan.local, plan.slot, poses)
+            ox, oy, ang = raycast.place_rays(plan.local, plan.slot, poses, plan.robot)
             for p in plan.parts:
                 ang[p.start : p.stop] = p.array.perturb(ang[p.start : p.stop], rng)
             if plan.mask is None:

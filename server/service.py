@@ -123,7 +123,10 @@ class Service:
         for robot, devs in self.dev.by_robot.items():
             keys += [self.dev.key(d) for d in devs] + [wire.bundle_key(self.prefix, robot)]
         for k in keys:
-            pub = s.declare_publisher(k, congestion_control=BLOCK)
+            # REMOTE: the server's own subscriber on <p>/** does not count as a listener
+            pub = s.declare_publisher(
+                k, congestion_control=BLOCK, allowed_destination=zenoh.Locality.REMOTE
+            )
             self.publishers[k] = pub
             self.matching[k] = pub.matching_status.matching
             self._listeners.append(pub.declare_matching_listener(self._matcher(k)))

@@ -301,12 +301,16 @@ class World:
         proposed = self.drive.propose(self.poses, dt)
         poses, stalled = self.physics.move(self.poses, proposed)
         d = self.drive
-        d.stall_steps = np.where(stalled, d.stall_steps + 1, 0)
-        if self.collision_repeat_steps:  # the stall's first step, then every repeat
-            began = stalled & ((d.stall_steps - 1) % self.collision_repeat_steps == 0)
-        else:
-            began = stalled & (d.stall_steps == 1)
-        d.collisions += began
+        began = None
+        if stalled.any():
+            d.stall_steps = np.where(stalled, d.stall_steps + 1, 0)
+            if self.collision_repeat_steps:  # the stall's first step, then every repeat
+                began = stalled & ((d.stall_steps - 1) % self.collision_repeat_steps == 0)
+            else:
+                began = stalled & (d.stall_steps == 1)
+            d.collisions += began
+        else:  # nobody stalled (most steps): no counting to do
+            d.stall_steps[:] = 0
         d.stall = stalled
         self.poses = poses
         self.drive.localize(poses, dt)
@@ -314,7 +318,7 @@ class World:
             self.sense()
         self.step_count += 1
         self.time = self.step_count * dt
-        if began.any():
+        if began is not None and began.any():
             for i in np.nonzero(began)[0]:
                 self.episode.collisions[self.positions[i].name] += 1
         self._judge()
@@ -328,8 +332,14 @@ class World:
 
     def _judge(self) -> None:
         xy = self.poses[:, :2]
+        one = len(xy) == 1
+        if one:  # one robot: the bounding-box test in scalars, a tenth of the array calls
+            x, y = xy[0].tolist()
         for _m, poly, lo, hi in self._goal_boxes:
-            if not np.any(np.all((xy >= lo) & (xy <= hi), axis=1)):
+            if one:
+                if not (lo[0] <= x <= hi[0] and lo[1] <= y <= hi[1]):
+                    continue
+            elif not np.any(np.all((xy >= lo) & (xy <= hi), axis=1)):
                 continue
             inside = geometry.points_in_polygon(xy, poly)
             if inside.any():

@@ -114,6 +114,11 @@ class BlobfinderArray:
         self.z = np.array(z)
         self.length = np.array(length)
         self.blobs: list[list[Blob]] = [[] for _ in models]
+        #: each blobfinder's channel colours (packed RGB) -> blob id, the first channel winning
+        self._wanted = [
+            {colors.pack_rgb(c): i for i, c in reversed(list(enumerate(m.channels)))}
+            for m in models
+        ]
 
     def perturb(self, ang: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         return ang
@@ -133,30 +138,29 @@ class BlobfinderArray:
         """Hits of this array's rays -> each blobfinder's blobs."""
         self.last_rays = (ox, oy, ang, hits.dist)  # kept for drawing
         key = np.where(hits.seg >= 0, caster.current.rgb[np.maximum(hits.seg, 0)], -1)
+        keys = key.tolist()
         self.blobs = [
-            self._blobs(m, key[a : a + n], hits.dist[a : a + n])
-            for m, (a, n) in zip(self.models, self.rows, strict=True)
+            self._blobs(m, keys[a : a + n], hits.dist[a : a + n], wanted)
+            for m, (a, n), wanted in zip(self.models, self.rows, self._wanted, strict=True)
         ]
 
     @staticmethod
-    def _blobs(m: BlobfinderModel, key: np.ndarray, dist: np.ndarray) -> list[Blob]:
+    def _blobs(
+        m: BlobfinderModel, key: list[int], dist: np.ndarray, wanted: dict[int, int]
+    ) -> list[Blob]:
         """Stage's scan: runs of consecutive samples hitting one colour become blobs.
 
         Colours are compared as packed 8-bit RGB (Stage compares floats within 1e-5; world
-        colours are 8-bit X11 names, so the two agree).
+        colours are 8-bit X11 names, so the two agree). ``wanted``: channel colour -> id.
         """
         w, h = m.width, m.height
-        cut = np.flatnonzero(key[1:] != key[:-1]) + 1
-        starts = np.concatenate([[0], cut])
-        ends = np.concatenate([cut, [w]]) - 1
-        wanted = {colors.pack_rgb(c): i for i, c in reversed(list(enumerate(m.channels)))}
         y_rads_per_pixel = m.fov / h
         out: list[Blob] = []
-        for s, e in zip(starts.tolist(), ends.tolist(), strict=True):
-            k = int(key[s])
+        for s, e in _runs(key):
+            k = key[s]
             if k < 0 or (wanted and k not in wanted):
                 continue
-            rng = float(dist[s : e + 1].mean())
+            rng = float(dist[s : e + 1].sum()) / (e - s + 1)  # np.mean's sum and division
             start_y = math.atan2(STAGE_BLOB_HEIGHT / 2.0, rng)
             top = max(h // 2 - int(start_y / y_rads_per_pixel), 0)
             bottom = min(h // 2 + int(start_y / y_rads_per_pixel), h)
@@ -177,3 +181,15 @@ class BlobfinderArray:
                 )
             )
         return out
+
+
+def _runs(key: list[int]) -> list[tuple[int, int]]:
+    """(first, last) index of each run of equal consecutive values (a scan line's blobs)."""
+    out, s = [], 0
+    for e in range(1, len(key)):
+        if key[e] != key[e - 1]:
+            out.append((s, e - 1))
+            s = e
+    if key:
+        out.append((s, len(key) - 1))
+    return out
