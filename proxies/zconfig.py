@@ -109,10 +109,11 @@ def settings(
     if file:
         own = read_file(file)
         d = merge(d, own)
-        unicast = own.get("transport", {}).get("unicast", {})
-        if isinstance(unicast, dict) and "lowlatency" not in unicast:
-            if (unicast.get("qos") or {}).get("enabled") is True:  # QoS wanted: Zenoh's default
-                d["transport"]["unicast"]["lowlatency"] = False
+        mine = own.get("transport")
+        unicast = mine.get("unicast") if isinstance(mine, dict) else None
+        qos = unicast.get("qos") if isinstance(unicast, dict) else None
+        if isinstance(qos, dict) and qos.get("enabled") is True and "lowlatency" not in unicast:
+            d["transport"]["unicast"]["lowlatency"] = False  # QoS wanted: Zenoh's default
     d["mode"] = mode
     for what, endpoints in (("listen", listen), ("connect", connect)):
         if endpoints:

@@ -96,6 +96,21 @@ def test_an_empty_config_file_keeps_the_safe_defaults(server, tmp_path):
     assert zconfig.settings("router", file=mc)["scouting"]["multicast"]["enabled"] is True
 
 
+def test_low_latency_transport_by_default_and_qos_when_a_file_asks(server, tmp_path):
+    """The low-latency unicast transport (QoS off, which it needs) is the default; a file that
+    turns QoS on gets Zenoh's default transport instead of a config Zenoh refuses, and a
+    client with it still drives a server that has the low-latency one."""
+    for mode in ("router", "client"):
+        u = zconfig.settings(mode)["transport"]["unicast"]
+        assert u["lowlatency"] is True and u["qos"]["enabled"] is False
+    qos = _json(tmp_path / "qos.json5", {"transport": {"unicast": {"qos": {"enabled": True}}}})
+    d = zconfig.settings("client", file=qos)
+    assert d["transport"]["unicast"] == {"lowlatency": False, "qos": {"enabled": True}}
+    zconfig.build(d, qos)  # Zenoh takes it
+    srv = server(S1)
+    assert _drive(srv.endpoint, qos) > 0.2
+
+
 def test_listening_beyond_loopback_warns_unless_clients_must_authenticate(server, tmp_path):
     port = socket.socket()
     port.bind(("127.0.0.1", 0))
