@@ -19,6 +19,7 @@ Keys (``<p>`` is the server's name, by default the world file's stem)::
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass
 from typing import Any
@@ -247,7 +248,7 @@ def number(msg: dict, key: str, what: str) -> float:
     if isinstance(x, bool) or not isinstance(x, (int, float)):
         raise WireError(f"{what}: '{key}' must be a number")
     x = float(x)
-    if not np.isfinite(x):
+    if not math.isfinite(x):
         raise WireError(f"{what}: '{key}' must be finite")
     return x
 
@@ -258,7 +259,7 @@ def numbers(msg: dict, key: str, n: int, what: str) -> list[float]:
         raise WireError(f"{what}: '{key}' must be a list of {n} numbers")
     out = []
     for x in xs:
-        if isinstance(x, bool) or not isinstance(x, (int, float)) or not np.isfinite(x):
+        if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
             raise WireError(f"{what}: '{key}' must be a list of {n} finite numbers")
         out.append(float(x))
     return out

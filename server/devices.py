@@ -60,6 +60,8 @@ class DeviceServer:
     by_robot: dict[str, list[Device]] = field(default_factory=dict)
     state: dict[str, RobotState] = field(default_factory=dict)
     tick: int = 0  # increases on every step and every reset; never goes back
+    #: command key -> its device, for keys spelt as the server spells them (one per device)
+    _cmd_keys: dict[str, Device] = field(default_factory=dict, repr=False)
 
     def __post_init__(self) -> None:
         for name in [self.prefix, *self.world.robots]:
@@ -147,11 +149,21 @@ class DeviceServer:
             raise wire.WireError(f"key {key!r}: no such device")
         return d, k
 
-    def command(self, key: str, payload: bytes | None) -> None:
+    def command_device(self, key: str) -> Device:
+        """The device a command key names (raises WireError). Lockstep resolves the same key
+        every step: a good one is kept (at most one entry per device, so input cannot grow it)."""
+        d = self._cmd_keys.get(key)
+        if d is None:
+            d, k = self._device(key)
+            if k.leaf != "cmd":
+                raise wire.WireError(f"key {key!r}: not a command key")
+            if key == self.key(d, "cmd"):  # "r0/position2d/00/cmd" works, but is not kept
+                self._cmd_keys[key] = d
+        return d
+
+    def command(self, key: str, payload: bytes | None, d: Device | None = None) -> None:
         """Apply a command (it takes effect at the next step). Raises WireError."""
-        d, k = self._device(key)
-        if k.leaf != "cmd":
-            raise wire.WireError(f"key {key!r}: not a command key")
+        d = d or self.command_device(key)
         msg = wire.unpack(payload, f"command on {key}")
         INTERFACES[d.interface].command(self, d, msg, key)
 

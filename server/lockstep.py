@@ -44,13 +44,15 @@ class Lockstep:
             try:
                 if not (isinstance(item, (list, tuple)) and len(item) == 2):
                     raise wire.WireError("ready: each command must be [key, payload]")
-                if robot is not None:
-                    k = wire.parse_key(item[0]) if isinstance(item[0], str) else None
-                    if k is None or k.robot != robot:
-                        raise wire.WireError(
-                            f"ready for {robot}: a command for {item[0]!r} is not its robot's"
-                        )
-                self.dev.command(item[0], item[1])
+                key = item[0]
+                if not isinstance(key, str):
+                    raise wire.WireError(f"ready: a command key must be a string, got {key!r}")
+                d = self.dev.command_device(key)
+                if robot is not None and d.robot != robot:
+                    raise wire.WireError(
+                        f"ready for {robot}: a command for {key!r} is not its robot's"
+                    )
+                self.dev.command(key, item[1], d)
             except Exception as e:
                 if drop is None:
                     raise

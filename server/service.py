@@ -131,6 +131,11 @@ class Service:
             self.matching[k] = pub.matching_status.matching
             self._listeners.append(pub.declare_matching_listener(self._matcher(k)))
         self.clock_pub = self.publishers[wire.clock_key(self.prefix)]
+        #: (robot, its bundle key, its devices' data keys), built once for every step's publish
+        self._robot_keys = [
+            (robot, wire.bundle_key(self.prefix, robot), [self.dev.key(d) for d in devs])
+            for robot, devs in self.dev.by_robot.items()
+        ]
         p = self.prefix
         self._subs = [
             # one subscriber for everything clients put: one Python callback per message
@@ -304,11 +309,10 @@ class Service:
     def _publish(self) -> None:
         """Publish every device's data and the clock (caller holds the lock)."""
         listening = self.matching
-        for robot, devs in self.dev.by_robot.items():
-            bkey = wire.bundle_key(self.prefix, robot)
-            if not (listening[bkey] or any(listening[self.dev.key(d)] for d in devs)):
+        for robot, bkey, dkeys in self._robot_keys:
+            per_device = any(listening[k] for k in dkeys)
+            if not (listening[bkey] or per_device):
                 continue
-            per_device = any(listening[self.dev.key(d)] for d in devs)
             msgs, bundle = self.dev.robot_data(robot, per_device)
             for key, payload in msgs:
                 if listening[key]:
