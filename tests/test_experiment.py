@@ -218,3 +218,16 @@ def test_record_keeps_a_rerun_recording_per_run(tmp_path):
             rows[ch.entity_path] += ch.num_rows
         assert rows["/world/walls"] == 1 and rows["/mind/r0/antigen"] == 50, (f, rows)
         assert rows["/world/robots/r0/pose"] >= 45
+
+
+def test_a_record_without_limit_keeps_the_worlds_quit_time():
+    """Without --limit a run's limit is the world's quit_time (900 s in S1), also when the run
+    reached the goal sooner (the box plots draw it as the time limit)."""
+    job = {
+        "world": "s1", "world_file": "worlds/s1.world", "platform": "pioneer",
+        "mode": "idiotypic", "run": 0, "seed": 3, "genome": PIONEER, "limit": None,
+        "params": None, "inprocess": True,
+    }  # fmt: skip
+    rec = experiment.run_job(job)
+    assert rec["limit"] == 900.0
+    assert rec["t"] <= 900.0 and (rec["outcome"] == "goal") == (rec["t"] < 900.0)

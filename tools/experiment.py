@@ -27,6 +27,7 @@ import argparse
 import atexit
 import contextlib
 import dataclasses
+import functools
 import json
 import multiprocessing.util
 import os
@@ -241,6 +242,15 @@ _ROUTES: dict[str, tuple] = {}
 _ROUTE_WORLDS: dict[str, object] = {}
 
 
+@functools.lru_cache(maxsize=64)
+def _quit_time(file: str) -> float | None:
+    """The world file's ``quit_time`` (s), None if it has none (0: run until the goal)."""
+    from ..server import worldfile
+
+    q = worldfile.load(file).world.read_float("quit_time", 0.0)
+    return q if q > 0 else None
+
+
 def _local_world(file: str) -> tuple:
     """This worker's own copy of a world for in-process runs, and the file's quit_time."""
     from ..server import world as world_mod
@@ -323,7 +333,8 @@ def run_job(job: dict) -> dict:
         client.close()
         if finish is not None:
             finish()
-    limit = job["limit"]
+    # the run's time limit: --limit, or else the world's quit_time (not this run's task time)
+    limit = job["limit"] if job["limit"] is not None else _quit_time(world_path(job["world_file"]))
     goal = out.status == "goal"
     return {
         "world": job["world"],
@@ -335,7 +346,7 @@ def run_job(job: dict) -> dict:
         "t": round(out.task_time if goal else (limit or out.task_time), 3),
         "c": out.collisions,
         "outcome": out.status,
-        "limit": limit if limit is not None else out.task_time,
+        "limit": limit,
         "robot": out.robot,
         "genome": job["genome"],
         "cycles": out.cycles,

@@ -25,10 +25,7 @@ from .simbench import arena_world_text
 ECHO = textwrap.dedent(
     """
     import json, sys, time, zenoh
-    c = zenoh.Config()
-    c.insert_json5("mode", '"router"')
-    c.insert_json5("listen/endpoints", json.dumps([sys.argv[1]]))
-    c.insert_json5("scouting/multicast/enabled", "false")
+    c = zenoh.Config.from_json5(sys.argv[2])
     s = zenoh.open(c)
     pub = s.declare_publisher("bench/pong")
     sub = s.declare_subscriber("bench/ping", lambda x: pub.put(x.payload.to_bytes()))
@@ -51,23 +48,34 @@ CLIENT = textwrap.dedent(
 )
 
 
-def raw_round_trip(n: int = 3000) -> float:
-    """Mean seconds for one 64-byte ping to an echo process and its pong back."""
+def raw_round_trip(n: int = 3000, zenstage_transport: bool = True) -> float:
+    """Mean seconds for one 64-byte ping to an echo process and its pong back.
+
+    With ``zenstage_transport`` both sides get zenstage's own Zenoh settings
+    (``proxies/zconfig.py``: the low-latency transport), so the baseline is what zenstage's
+    lockstep rides on; without, Zenoh's default transport (the figure before 2026-12-18).
+    """
+    import json
     import threading
 
     import zenoh
 
+    from ..proxies import zconfig
+
     ep = f"tcp/127.0.0.1:{procs.free_port()}"
-    echo = subprocess.Popen(
-        [sys.executable, "-c", ECHO, ep], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
+    router, client = (
+        zconfig.settings("router", listen=[ep]),
+        zconfig.settings("client", connect=[ep]),
     )
+    if not zenstage_transport:
+        router.pop("transport"), client.pop("transport")
+    echo = subprocess.Popen(
+        [sys.executable, "-c", ECHO, ep, json.dumps(router)],
+        stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+    )  # fmt: skip
     try:
         echo.stdout.readline()
-        cfg = zenoh.Config()
-        cfg.insert_json5("mode", '"client"')
-        cfg.insert_json5("connect/endpoints", f'["{ep}"]')
-        cfg.insert_json5("scouting/multicast/enabled", "false")
-        s = zenoh.open(cfg)
+        s = zenoh.open(zconfig.build(client))
         cond = threading.Condition()
         got = [0]
 
@@ -277,6 +285,7 @@ def bench_loop(steps: int = 0) -> dict:
         ten = os.path.join(d, "ten.world")
         Path(ten).write_text(arena_world_text(10, seed=10, size=20.0))
         rtt = raw_round_trip()
+        rtt_default = raw_round_trip(zenstage_transport=False)
         single = one_client(one, steps)
         multi = many_clients(ten, 10, 10_000)
     episode = s1_episode()
@@ -284,6 +293,7 @@ def bench_loop(steps: int = 0) -> dict:
     return {
         "benchmark": "loop",
         "raw_zenoh_round_trip_us": round(rtt * 1e6, 1),
+        "raw_zenoh_round_trip_default_transport_us": round(rtt_default * 1e6, 1),
         "one_client_steps_per_s": round(1.0 / single["step_s"], 1),
         "one_client_step_us": round(single["step_s"] * 1e6, 1),
         "sim_step_us": round(single["sim_step_s"] * 1e6, 1),

@@ -241,7 +241,7 @@ def write_boxplots(records: Sequence[Mapping], path: str | Path) -> Path:
             ax.set_xticks(pos, [MODE_LABELS[m] for m in present], fontsize=8)
             ax.set_ylabel(label)
             if row == 0:
-                limit = max(float(r.get("limit", math.nan)) for r in rs)
+                limit = max(float(r.get("limit") or math.nan) for r in rs)
                 if math.isfinite(limit):
                     ax.axhline(limit, color="gray", ls="--", lw=0.8)
                     ax.text(
