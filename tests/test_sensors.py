@@ -245,3 +245,45 @@ def _segs(edges: np.ndarray, slot: int) -> raycast.Segments:
         np.zeros(n),
         np.ones(n),
     )
+
+
+def test_compiled_nearest_sample_reduction_equals_numpy():
+    """The compiled sonar reduction picks what numpy's argmin picks (first least range, first
+    NaN), with ties and misses, and the same intensities."""
+    from zenstage.server.models.ranger import _nearest_samples
+
+    rng = np.random.default_rng(7)
+    for trial in range(300):
+        k, c = int(rng.integers(1, 20)), int(rng.integers(1, 6))
+        n = k * c + int(rng.integers(0, 5))
+        d = np.round(rng.uniform(0.0, 5.0, n), 1)  # rounded: ties are common
+        if trial % 3 == 0:
+            d[rng.integers(0, n, 2)] = np.nan
+        seg = rng.integers(-1, 30, n)
+        ret = rng.uniform(0.0, 1.0, 30)
+        simple = rng.permutation(n)[: k * c].reshape(k, c)
+        v, inten, values, intensity = _nearest_samples(d, seg, ret, simple)
+        want_i = np.where(seg >= 0, ret[np.maximum(seg, 0)], 0.0)
+        j = np.argmin(d[simple], axis=1)
+        pick = simple[np.arange(k), j]
+        np.testing.assert_array_equal(v, d)
+        np.testing.assert_array_equal(inten, want_i)
+        np.testing.assert_array_equal(values, d[pick])
+        np.testing.assert_array_equal(intensity, want_i[pick])
+
+
+def test_compiled_colour_runs_equal_numpy_runs():
+    """The blobfinder's compiled scan splits a line where numpy's neighbour comparison does."""
+    from zenstage.server.models.blobfinder import _color_runs
+
+    rng = np.random.default_rng(11)
+    rgb = np.array([0xFF0000, 0x00FF00, 0xFF0000, 0x0000FF], dtype=np.int64)
+    for _ in range(300):
+        n = int(rng.integers(0, 90))
+        seg = rng.choice([-1, 0, 1, 2, 3], n, p=[0.4, 0.3, 0.1, 0.1, 0.1]).astype(np.int64)
+        key = np.where(seg >= 0, rgb[np.maximum(seg, 0)], -1)
+        cut = np.flatnonzero(key[1:] != key[:-1]) + 1
+        starts = np.concatenate([[0], cut])[: 1 if n else 0].tolist() + cut.tolist()
+        ends = [e - 1 for e in cut.tolist()] + ([n - 1] if n else [])
+        want = [[s, e, int(key[s])] for s, e in zip(starts, ends, strict=True)]
+        assert _color_runs(seg, rgb).tolist() == want

@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from .. import colors
 from ..raycast import BLOB, Hits, RayCaster, Rays, place_rays, ray_fan
@@ -137,27 +138,26 @@ class BlobfinderArray:
     def finish(self, ox, oy, ang, hits: Hits, caster: RayCaster, rng=None) -> None:
         """Hits of this array's rays -> each blobfinder's blobs."""
         self.last_rays = (ox, oy, ang, hits.dist)  # kept for drawing
-        key = np.where(hits.seg >= 0, caster.current.rgb[np.maximum(hits.seg, 0)], -1)
-        keys = key.tolist()
+        rgb = caster.current.rgb
         self.blobs = [
-            self._blobs(m, keys[a : a + n], hits.dist[a : a + n], wanted)
+            self._blobs(m, _color_runs(hits.seg[a : a + n], rgb), hits.dist[a : a + n], wanted)
             for m, (a, n), wanted in zip(self.models, self.rows, self._wanted, strict=True)
         ]
 
     @staticmethod
     def _blobs(
-        m: BlobfinderModel, key: list[int], dist: np.ndarray, wanted: dict[int, int]
+        m: BlobfinderModel, runs: np.ndarray, dist: np.ndarray, wanted: dict[int, int]
     ) -> list[Blob]:
         """Stage's scan: runs of consecutive samples hitting one colour become blobs.
 
         Colours are compared as packed 8-bit RGB (Stage compares floats within 1e-5; world
-        colours are 8-bit X11 names, so the two agree). ``wanted``: channel colour -> id.
+        colours are 8-bit X11 names, so the two agree). ``runs``: :func:`_color_runs` of the
+        scan line; ``wanted``: channel colour -> id.
         """
         w, h = m.width, m.height
         y_rads_per_pixel = m.fov / h
         out: list[Blob] = []
-        for s, e in _runs(key):
-            k = key[s]
+        for s, e, k in runs.tolist():
             if k < 0 or (wanted and k not in wanted):
                 continue
             rng = float(dist[s : e + 1].sum()) / (e - s + 1)  # np.mean's sum and division
@@ -183,13 +183,23 @@ class BlobfinderArray:
         return out
 
 
-def _runs(key: list[int]) -> list[tuple[int, int]]:
-    """(first, last) index of each run of equal consecutive values (a scan line's blobs)."""
-    out, s = [], 0
-    for e in range(1, len(key)):
-        if key[e] != key[e - 1]:
-            out.append((s, e - 1))
+@njit(cache=True)
+def _color_runs(seg, rgb):  # pragma: no cover - compiled
+    """(first, last, colour) of each run of consecutive columns that see one colour (packed
+    RGB of the segment hit, -1 for a miss): a scan line's candidate blobs, in one call."""
+    n = seg.shape[0]
+    out = np.empty((n, 3), dtype=np.int64)
+    m = 0
+    s = 0
+    prev = -1
+    for e in range(n):
+        k = rgb[seg[e]] if seg[e] >= 0 else -1
+        if e > 0 and k != prev:
+            out[m, 0], out[m, 1], out[m, 2] = s, e - 1, prev
+            m += 1
             s = e
-    if key:
-        out.append((s, len(key) - 1))
-    return out
+        prev = k
+    if n > 0:
+        out[m, 0], out[m, 1], out[m, 2] = s, n - 1, prev
+        m += 1
+    return out[:m]

@@ -223,6 +223,12 @@ class PositionArray:
         np.clip(v, self.vmin, self.vmax, out=v)
         self.vel = v
         d = v * dt
+        if len(poses) == 1:  # one robot: the same operations on floats (numpy's trig kept)
+            (px, py, pa), (dx, dy, da) = poses.tolist()[0], d.tolist()[0]
+            c, s = float(np.cos(pa)), float(np.sin(pa))
+            na = pa + da
+            heading = float(np.arctan2(np.sin(na), np.cos(na)))
+            return np.array([[px + dx * c - dy * s, py + dx * s + dy * c, heading]])
         a = poses[:, 2]
         c, s = np.cos(a), np.sin(a)
         out = np.empty_like(poses)

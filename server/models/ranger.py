@@ -13,9 +13,11 @@ size, a field of view, a range ``[min max]``, a number of samples and noise
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from .. import geometry
 from ..raycast import RANGER, Hits, RayCaster, Rays, place_rays, ray_fan
@@ -30,6 +32,33 @@ SENSOR_DEFAULT_COLOR = (0.0, 0.0, 1.0, 0.15)
 REDUCTIONS = ("nearest", "mean", "first")
 #: More rays per sensor than any real device has; beyond this a world file is a typo.
 MAX_SAMPLES = 100_000
+
+
+@njit(cache=True)
+def _nearest_samples(d, seg, ret, simple):  # pragma: no cover - compiled
+    """The noiseless, table-free reduction in one compiled call (a sonar ring's common case):
+    each ray's intensity (its segment's ``ranger_return``, 0 on a miss), then per sensor the
+    sample numpy's ``argmin`` would pick (the first least range; the first NaN if any).
+    Returns (ray values, ray intensities, sensor values, sensor intensities)."""
+    n = d.shape[0]
+    v = d.copy()
+    inten = np.empty(n)
+    for r in range(n):
+        inten[r] = ret[seg[r]] if seg[r] >= 0 else 0.0
+    k_n, c_n = simple.shape
+    values = np.empty(k_n)
+    intensity = np.empty(k_n)
+    for k in range(k_n):
+        best = simple[k, 0]
+        for c in range(1, c_n):
+            if math.isnan(v[best]):
+                break
+            q = simple[k, c]
+            if math.isnan(v[q]) or v[q] < v[best]:
+                best = q
+        values[k] = v[best]
+        intensity[k] = inten[best]
+    return v, inten, values, intensity
 
 
 @dataclass
@@ -212,6 +241,11 @@ class RangerArray:
         """Hits of this array's rays -> noisy ranges or raw values, reduced per sensor."""
         self.last_rays = (ox, oy, ang, hits.dist)  # kept for drawing
         d = hits.dist
+        if self.simple is not None and not self.noisy and not self.tables:
+            self.ray_values, self.ray_intensity, self.values, self.intensity = _nearest_samples(
+                d, hits.seg, caster.current.ranger_return, self.simple
+            )
+            return
         hit = hits.seg >= 0
         if self.noisy:
             u = rng.uniform(-1.0, 1.0, len(d))
