@@ -201,11 +201,8 @@ class Physics:
     def move(self, old: np.ndarray, new: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Accept or refuse each robot's move; returns (poses, stalled)."""
         n = len(old)
-        if n == 1 and self.broadphase:  # one robot far from everything: no array work at all
-            (ox, oy, _), (nx, ny, _) = old.tolist()[0], new.tolist()[0]
-            reach = float(self.radius[0]) + float(np.hypot(nx - ox, ny - oy))
-            if not self.active[0] or self._clearance_at(ox, oy) > reach:
-                return new.copy(), np.zeros(1, dtype=bool)
+        if n == 1 and self.broadphase:
+            return self._move_one(old, new)
         out = new.copy()
         stalled = np.zeros(n, dtype=bool)
         if n == 0:
@@ -232,23 +229,43 @@ class Physics:
             self._place(i, *old[i].tolist())
         olds, news = old[cand].tolist(), new[cand].tolist()
         nsubs = np.maximum(1, np.ceil(step[cand] / (SUBSTEP_FRACTION * self.min_extent[cand])))
-        for i, (ox, oy, oa), (nx, ny, na), nsub in zip(
+        for i, o, nw, nsub in zip(
             cand.tolist(), olds, news, nsubs.astype(int).tolist(), strict=True
         ):
-            da = math.remainder(na - oa, math.tau)
-            hit = False
-            for k in range(1, nsub + 1):
-                f = k / nsub
-                if k == nsub:
-                    self._place(i, nx, ny, na)
-                else:
-                    self._place(i, ox + (nx - ox) * f, oy + (ny - oy) * f, oa + da * f)
-                if self._overlaps(i, cset) is not None:
-                    hit = True
-                    break
-            if hit:
+            if self._blocked(i, o, nw, nsub, cset):
                 stalled[i] = True
                 out[i] = old[i]
-                self._place(i, ox, oy, oa)
+                self._place(i, *o)
         self._placed[cand] = out[cand]
         return out, stalled
+
+    def _blocked(self, i: int, o: list, nw: list, nsub: int, near: set[int]) -> bool:
+        """Robot ``i`` moved from pose ``o`` to ``nw`` in ``nsub`` tests: does it overlap?
+        (Its body is left at the last pose tested.)"""
+        (ox, oy, oa), (nx, ny, na) = o, nw
+        da = math.remainder(na - oa, math.tau)
+        for k in range(1, nsub + 1):
+            f = k / nsub
+            if k == nsub:
+                self._place(i, nx, ny, na)
+            else:
+                self._place(i, ox + (nx - ox) * f, oy + (ny - oy) * f, oa + da * f)
+            if self._overlaps(i, near) is not None:
+                return True
+        return False
+
+    def _move_one(self, old: np.ndarray, new: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`move` for one robot, in scalars: the same tests, a tenth of the array calls."""
+        o, nw = old.tolist()[0], new.tolist()[0]
+        step = float(np.hypot(nw[0] - o[0], nw[1] - o[1]))
+        if not self.active[0] or self._clearance_at(o[0], o[1]) > float(self.radius[0]) + step:
+            return new.copy(), np.zeros(1, dtype=bool)  # far from everything
+        if self._placed[0].tolist() != o:
+            self._place(0, *o)
+        nsub = max(1, math.ceil(step / (SUBSTEP_FRACTION * float(self.min_extent[0]))))
+        hit = self._blocked(0, o, nw, nsub, {0})
+        if hit:
+            self._place(0, *o)
+        out = (old if hit else new).copy()
+        self._placed[0] = out[0]
+        return out, np.array([hit])
