@@ -236,6 +236,9 @@ class PlayerClient:
         """
         if self._closed:
             raise PlayerError("PlayerClient::Read()", "client is closed")
+        pump = getattr(self.transport, "pump", None)  # a transport that queues: read it here
+        if pump is not None:
+            pump(0.0)  # what has arrived so far (a passive client reads the newest step)
         with self._cond:
             if self._first_read:
                 target = self._clock_in.get("tick", 0) if self._clock_in else 0
@@ -275,7 +278,14 @@ class PlayerClient:
                         "PlayerClient::Read()",
                         f"no data from {self.prefix} for {self._read_timeout:g} s",
                     )
-                self._cond.wait(min(left, ALIVE_CHECK_S))
+                if pump is not None:
+                    self._cond.release()
+                    try:
+                        pump(min(left, ALIVE_CHECK_S))
+                    finally:
+                        self._cond.acquire()
+                else:
+                    self._cond.wait(min(left, ALIVE_CHECK_S))
                 waited = True
             self._adopt()
         self._first_read = False
@@ -305,14 +315,24 @@ class PlayerClient:
     def Peek(self, timeout: int = 0) -> bool:
         """True if new data is waiting (waits up to ``timeout`` ms)."""
         deadline = time.monotonic() + timeout / 1000.0
+        pump = getattr(self.transport, "pump", None)
+        pumped = False
         with self._cond:
             while True:
                 c = self._clock_in
                 if self._first_read or (c is not None and c.get("tick", -1) > self._clock["tick"]):
                     return True
                 left = deadline - time.monotonic()
-                if left <= 0:
+                if left <= 0 and (pump is None or pumped):
                     return False
+                if pump is not None:
+                    self._cond.release()
+                    try:
+                        pump(max(left, 0.0))
+                    finally:
+                        self._cond.acquire()
+                    pumped = True
+                    continue
                 self._cond.wait(left)
 
     def ReadIfWaiting(self) -> None:

@@ -37,6 +37,11 @@ def _listening(endpoint: str) -> bool:
 
 #: The error reply Zenoh itself gives a query nobody answered in time.
 ZENOH_TIMEOUT = "Timeout"
+#: Chosen: bundles kept unread at most (the oldest go first; a lockstep step sends one).
+BUNDLE_QUEUE = 16
+#: Chosen: how often (s) the waker looks for a :meth:`ZenohTransport.pump` waiting past its
+#: time (a Read's timeouts and liveness checks are tenths of seconds and up).
+WAKE_SLICE = 0.05
 
 #: Transports with an open session. zenoh-python serves callbacks from non-daemon threads that
 #: end only when their session closes, so an unclosed client would hang the interpreter's exit
@@ -68,6 +73,10 @@ class ZenohTransport:
         self._alive = threading.Event()
         self._entities: list = []
         self._token = None
+        self._bundles = None  # the robot's bundles, queued for pump()
+        self._bundle_key = ""
+        self._wake_at = 0.0  # a waiting pump's deadline (time.monotonic()), 0: none waits
+        self._closed = threading.Event()
 
     def _fail(self) -> PlayerError:
         """Why no server answered: nothing listens there, or something refused us."""
@@ -146,15 +155,19 @@ class ZenohTransport:
         if sample.kind == zenoh.SampleKind.DELETE:
             self._alive.clear()
             self.deliver(wire.clock_key(self.prefix), b"")  # wake a waiting Read
+            self._wake()
 
     def subscribe(self, robot: str, sync: bool) -> None:
+        """Queue the robot's bundles for :meth:`pump` (read in the reading thread: no hand-off
+        from a Zenoh thread to the reader a step, about 30 us less a round trip)."""
         s = self.session
         p = self.prefix
-
-        def on_sample(sample: zenoh.Sample) -> None:
-            self.deliver(str(sample.key_expr), sample.payload.to_bytes())
-
-        self._entities.append(s.declare_subscriber(wire.bundle_key(p, robot), on_sample))
+        self._bundle_key = wire.bundle_key(p, robot)
+        self._bundles = s.declare_subscriber(
+            self._bundle_key, zenoh.handlers.RingChannel(BUNDLE_QUEUE)
+        )
+        self._entities.append(self._bundles)
+        threading.Thread(target=self._waker, name="zenstage-waker", daemon=True).start()
         self._ready_pub = s.declare_publisher(
             wire.ready_key(p, robot), congestion_control=zenoh.CongestionControl.BLOCK
         )
@@ -189,6 +202,44 @@ class ZenohTransport:
     def command(self, key: str, payload: bytes) -> None:
         self.session.put(key, payload, congestion_control=zenoh.CongestionControl.BLOCK)
 
+    def pump(self, timeout: float) -> None:
+        """Deliver every queued bundle, first waiting up to about ``timeout`` s for one."""
+        chan = self._bundles
+        if chan is None:
+            time.sleep(min(timeout, WAKE_SLICE))
+            return
+        try:
+            s = chan.try_recv()
+            if s is None and timeout > 0:
+                self._wake_at = time.monotonic() + timeout
+                try:
+                    s = chan.recv()  # releases the GIL; Ctrl-C still interrupts it
+                finally:
+                    self._wake_at = 0.0
+            while s is not None:
+                payload = s.payload.to_bytes()
+                if payload:  # an empty one is the waker's
+                    self.deliver(str(s.key_expr), payload)
+                s = chan.try_recv()
+        except zenoh.ZError:  # closed meanwhile
+            return
+
+    def _waker(self) -> None:
+        """End a pump's wait at its time: an empty sample on its own key, this session only."""
+        while not self._closed.wait(WAKE_SLICE):
+            t = self._wake_at
+            if t and time.monotonic() >= t:
+                self._wake_at = 0.0
+                self._wake()
+
+    def _wake(self) -> None:
+        if self._bundles is None or self.session is None:
+            return
+        with contextlib.suppress(Exception):
+            self.session.put(
+                self._bundle_key, b"", allowed_destination=zenoh.Locality.SESSION_LOCAL
+            )
+
     def ready(self, tick: int, cmds: list[tuple[str, bytes]]) -> None:
         self._ready_pub.put(
             wire.pack({"client": self.client_id, "tick": tick, "cmds": [list(c) for c in cmds]})
@@ -209,6 +260,7 @@ class ZenohTransport:
         return self._alive.is_set()
 
     def close(self) -> None:
+        self._closed.set()
         if self.session is None:
             return
         with contextlib.suppress(Exception):
