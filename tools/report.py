@@ -242,7 +242,18 @@ def write_boxplots(records: Sequence[Mapping], path: str | Path) -> Path:
             ax.set_ylabel(label)
             if row == 0:
                 limit = max(float(r.get("limit") or math.nan) for r in rs)
-                if math.isfinite(limit):
+                reached = any(float(r["t"]) >= limit for r in rs)
+                if math.isfinite(limit) and not reached:  # a line there would squash the boxes
+                    ax.text(
+                        0.02,
+                        0.97,
+                        f"limit {limit:g} s (no run reached it)",
+                        fontsize=7,
+                        color="gray",
+                        va="top",
+                        transform=ax.transAxes,
+                    )
+                elif math.isfinite(limit):
                     ax.axhline(limit, color="gray", ls="--", lw=0.8)
                     ax.text(
                         0.02,
