@@ -21,6 +21,11 @@ import numpy as np
 from ..worldfile import Entity, WorldFileError
 from .model import Model
 
+try:  # the ufunc np.clip hands float arrays to, without its Python wrapper: the same values
+    from numpy._core.umath import clip as _clip
+except ImportError:  # pragma: no cover - another numpy layout
+    _clip = np.clip
+
 DRIVES = ("diff", "omni", "car")
 LOCALIZATIONS = ("gps", "odom")
 #: Stage's defaults (model_position.cc doc block), angles in radians.
@@ -135,6 +140,7 @@ class PositionArray:
         self.cmd = np.zeros((n, 3))  # goal velocity (x, y, a) in the robot frame
         self.goal = np.zeros((n, 3))  # goal pose for position control
         self.control = np.zeros(n, dtype=np.int8)
+        self._goto = False
         self.vel = np.zeros((n, 3))  # velocity applied in the last step
         self.est = np.zeros((n, 3))  # odometry / gps pose estimate
         self.odom_err = np.zeros((n, 3))
@@ -156,6 +162,7 @@ class PositionArray:
             e = np.array(m.odom_error, dtype=float)[[0, 1, 3]]
             self.odom_err[i] = rngs[i].uniform(-e / 2, e / 2) if np.any(e) else 0.0
         self.control[:] = CONTROL_VELOCITY
+        self._goto = False  # no GoTo since the reset: no position control to run
         self.goal[:] = 0.0
         self.vel[:] = 0.0
         self.est[:] = poses
@@ -183,6 +190,7 @@ class PositionArray:
     def goto(self, i: int, x: float, y: float, a: float) -> None:
         self.goal[i] = (x, y, a)
         self.control[i] = CONTROL_POSITION
+        self._goto = True
 
     def set_odometry(self, i: int, x: float, y: float, a: float) -> None:
         self.est[i] = (x, y, a)
@@ -220,7 +228,7 @@ class PositionArray:
             v[car, 0] = speed * np.cos(steer)
             v[car, 1] = 0.0
             v[car, 2] = speed * np.sin(steer) / self.wheelbase[car]
-        np.clip(v, self.vmin, self.vmax, out=v)
+        _clip(v, self.vmin, self.vmax, out=v)
         self.vel = v
         d = v * dt
         if len(poses) == 1:  # one robot: the same operations on floats (numpy's trig kept)
@@ -240,7 +248,7 @@ class PositionArray:
 
     @property
     def _position_controlled(self) -> bool:
-        return bool(self.control.any())
+        return self._goto and bool(self.control.any())
 
     def localize(self, poses: np.ndarray, dt: float) -> None:
         """Update the pose estimate after the move (Stage's odometry integration).
