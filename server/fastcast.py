@@ -386,11 +386,20 @@ class CompiledCaster:
             return
         _place(self._tmpl, self._tslot, np.ascontiguousarray(poses, dtype=float), self._m_edges)
         self.current.edges[self._m_base :] = self._m_edges
-        self._mg = np.array(_grid(self._m_edges, self.cell), dtype=float)
+        self._mg = np.array(_grid(self._m_edges, self._moving_cell()), dtype=float)
         self._m_start, self._m_items = _bin(
             self._m_edges, self._mg[0], self._mg[1], self._mg[2], int(self._mg[3]),
             int(self._mg[4]),
         )  # fmt: skip
+
+    def _moving_cell(self) -> float:
+        """The robot grid's cell: sized to the robot outlines' own density, as the static
+        grid's is to the walls' (a walled arena of 1,000 robots: 4-m cells of ~50 edges
+        each on the walls' size)."""
+        e = self._m_edges
+        pts = e.reshape(-1, 2)
+        area = float(np.prod(np.maximum(pts.max(axis=0) - pts.min(axis=0), 0.1)))
+        return float(np.clip(math.sqrt(area * SEGMENTS_PER_CELL / len(e)), CELL_MIN, CELL_MAX))
 
     def _run(self, rays: Rays, fn):
         n = len(rays.ox)

@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 #: Ray kinds: what a ray can see, one row of ``Segments.visible`` each (Stage's ranger_match,
 #: blob_match; a camera sees any body, a bumper what a robot can collide with). The scene says
@@ -137,13 +138,29 @@ def place_rays(
         c, s = math.cos(pa), math.sin(pa)
         lx, ly = local[:, 0], local[:, 1]
         return px + lx * c - ly * s, py + lx * s + ly * c, local[:, 2] + pa
-    x, y, a = local[:, 0].copy(), local[:, 1].copy(), local[:, 2].copy()
-    on = slot >= 0
-    if np.any(on):
-        p = poses[slot[on]]
-        c, s = np.cos(p[:, 2]), np.sin(p[:, 2])
-        lx, ly = local[on, 0], local[on, 1]
-        x[on] = p[:, 0] + lx * c - ly * s
-        y[on] = p[:, 1] + lx * s + ly * c
-        a[on] = p[:, 2] + local[on, 2]
+    # numpy's trig once per robot, then the same products and sums per ray, compiled (a
+    # thousand sonar Pioneers: 4 ms of fancy indexing a step before)
+    heading = np.ascontiguousarray(poses[:, 2])
+    return _place_many(
+        np.ascontiguousarray(local, dtype=float), np.ascontiguousarray(slot, dtype=np.int64),
+        np.ascontiguousarray(poses, dtype=float), np.cos(heading), np.sin(heading),
+    )  # fmt: skip
+
+
+@njit(cache=True)
+def _place_many(local, slot, poses, cos_a, sin_a):  # pragma: no cover - compiled
+    """``place_rays`` for rays of many robots: x = px + lx c - ly s, y = py + lx s + ly c,
+    heading = pa + la (in numpy's order of operations: the same bits)."""
+    n = local.shape[0]
+    x, y, a = np.empty(n), np.empty(n), np.empty(n)
+    for r in range(n):
+        k = slot[r]
+        lx, ly, la = local[r, 0], local[r, 1], local[r, 2]
+        if k < 0:
+            x[r], y[r], a[r] = lx, ly, la
+            continue
+        c, s = cos_a[k], sin_a[k]
+        x[r] = poses[k, 0] + lx * c - ly * s
+        y[r] = poses[k, 1] + lx * s + ly * c
+        a[r] = poses[k, 2] + la
     return x, y, a
