@@ -139,7 +139,8 @@ def bench_step(steps: int = 0) -> dict:
                 }
             )
     big = out["cases"][-1]
-    out["target"] = {"robots": 1000, "x_real_time_min": 50, "met": big["x_real_time"] >= 50}
+    # issue 13's target (an earlier issue asked for 50x)
+    out["target"] = {"robots": 1000, "x_real_time_min": 200, "met": big["x_real_time"] >= 200}
     return out
 
 
