@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 if TYPE_CHECKING:  # the parser's file object; entities only keep a reference to it
     from .worldfile import WorldFile
@@ -23,9 +23,9 @@ UNIT_LENGTH_M = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 UNIT_ANGLE_RAD = {"degrees": math.pi / 180.0, "radians": 1.0}
 
 
-@dataclass(frozen=True)
-class Loc:
-    """A position in a world file (1-based line and column)."""
+class Loc(NamedTuple):
+    """A position in a world file (1-based line and column). A named tuple, not a frozen
+    dataclass: a world file makes one per token, and these are five times cheaper to make."""
 
     path: str
     line: int
@@ -48,8 +48,7 @@ class WorldFileError(Exception):
         super().__init__(f"{loc}: {message}" if loc else message)
 
 
-@dataclass(frozen=True)
-class Value:
+class Value(NamedTuple):
     """One scalar of a property: a float or a string, and where it was written."""
 
     value: float | str

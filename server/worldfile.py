@@ -15,6 +15,7 @@ import math
 import os
 import re
 from dataclasses import dataclass
+from typing import NamedTuple
 
 from .entities import (  # noqa: F401  (re-exported: what the loaders import from here)
     MAX_LENGTH_M,
@@ -67,8 +68,7 @@ _TOKEN = re.compile(
 )
 
 
-@dataclass(frozen=True)
-class Token:
+class Token(NamedTuple):
     kind: str  # string | number | word | ( | ) | [ | ] | eof
     text: str
     loc: Loc
@@ -79,18 +79,23 @@ def tokenize(text: str, path: str) -> list[Token]:
     toks: list[Token] = []
     line, line_start, pos = 1, 0, 0
     n = len(text)
+    match = _TOKEN.match
     while pos < n:
-        m = _TOKEN.match(text, pos)
-        loc = Loc(path, line, pos - line_start + 1)
+        m = match(text, pos)
         if m is None:
-            ch = text[pos]
-            raise WorldFileError(loc, f"unexpected character {ch!r}")
+            loc = Loc(path, line, pos - line_start + 1)
+            raise WorldFileError(loc, f"unexpected character {text[pos]!r}")
         kind = m.lastgroup
-        s = m.group()
+        if kind == "ws" or kind == "comment":  # most matches: nothing to keep
+            pos = m.end()
+            continue
         if kind == "nl":
             line += 1
-            line_start = m.end()
-        elif kind == "badstring":
+            pos = line_start = m.end()
+            continue
+        loc = Loc(path, line, pos - line_start + 1)
+        s = m.group()
+        if kind == "badstring":
             raise WorldFileError(loc, 'unterminated string (expected a closing ")')
         elif kind == "string":
             toks.append(Token("string", s[1:-1], loc))
