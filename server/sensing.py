@@ -73,6 +73,18 @@ class Sensing:
                 a.prepare(caster, start_poses)
         self.fused = self._fuse(start_poses)
         self._others = [a for a in arrays.values() if hasattr(a, "prepare")]
+        self._alone = self._rays_on_the_only_body()
+
+    def _rays_on_the_only_body(self) -> bool:
+        """Every ray (cameras' too) is carried by the one robot with a body: the compiled
+        caster skips a ray's own robot, so robot bodies never need moving (an e-puck alone in
+        its world: no placing and binning of its outline every step)."""
+        if not getattr(self.caster, "compiled", False):
+            return False
+        bodies = np.unique(self.caster.templates.slot)
+        if len(bodies) != 1:
+            return False
+        return all(bool(np.all(a.slot == bodies[0])) for a in self.arrays.values())
 
     def _fuse(self, start_poses: np.ndarray) -> FusedPlan | None:
         """One mask matrix for every first-hit array's rays, when the world is small."""
@@ -126,7 +138,7 @@ class Sensing:
         plan = self.fused
         fused_static = plan is not None and plan.static_only
         others = self._others
-        if not fused_static or any(a.needs_moving_bodies for a in others):
+        if not self._alone and (not fused_static or any(a.needs_moving_bodies for a in others)):
             self.caster.update(poses)  # robot bodies are seen by someone: move them
         if plan is not None:
             ox, oy, ang = raycast.place_rays(plan.local, plan.slot, poses, plan.robot)

@@ -128,3 +128,17 @@ def test_a_robot_alone_needs_no_moving_bodies_and_reads_the_same():
     assert np.allclose(a.values, b.values, rtol=REL, atol=1e-12)
     two = world_mod.load(STAGE_WORLDS / "simple.world", 0, "compiled")
     assert len(two.positions) > 1 and not two.sensors.fused.static_only
+
+
+def test_an_epuck_alone_with_its_camera_sees_what_the_reference_sees():
+    # the camera's rays ride on the only robot too: its body is never moved for them
+    one = world_mod.load(ROOT / "worlds" / "training.world", 5, "compiled")
+    ref = world_mod.load(ROOT / "worlds" / "training.world", 5, "numpy")
+    assert one.sensors._alone and not ref.sensors._alone
+    for w in (one, ref):
+        w.set_speed(w.positions[0].name, 0.05, 0.0, 0.8)
+        for _ in range(60):
+            w.step()
+    assert one.state_hash() == ref.state_hash()
+    a, b = one.sensors.array_of("camera"), ref.sensors.array_of("camera")
+    assert all(np.array_equal(x, y) for x, y in zip(a.images, b.images, strict=True))

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import colors
-from ..raycast import BRUTE_FORCE_MAX_PAIRS, CAMERA, RayCaster, Rays, place_rays
+from ..raycast import BRUTE_FORCE_MAX_PAIRS, CAMERA, RayCaster, Rays, one_robot, place_rays
 from ..worldfile import Entity, WorldFileError
 from .model import Model
 
@@ -104,6 +104,8 @@ class CameraArray:
         self.n_pixels = base
         self.local = np.array(local, dtype=float).reshape(-1, 3)
         self.slot = np.array(slot, dtype=np.int64)
+        self._kind = np.full(len(self.slot), CAMERA, dtype=np.int64)  # the batch's ray kinds
+        self._robot = one_robot(self.slot)  # the one robot carrying every camera, if one
         self.length = np.array(length)
         self.cam = np.array(cam, dtype=np.int64)
         self.offset = np.array(offs)
@@ -158,11 +160,14 @@ class CameraArray:
         if len(self.local) == 0:
             return
         plan = self.plan
-        ox, oy, ang = place_rays(self.local, self.slot, poses)
+        ox, oy, ang = place_rays(self.local, self.slot, poses, self._robot)
         if plan is not None:
             ri, si, t = caster.all_hits_masked(ox, oy, ang, self.length, plan)
         else:
-            ri, si, t = caster.all_hits(Rays(ox, oy, ang, self.length, self.z, self.slot, CAMERA))
+            # the compiled caster takes a kind per ray as it is (the reference wants one kind)
+            kind = self._kind if getattr(caster, "compiled", False) else CAMERA
+            rays = Rays(ox, oy, ang, self.length, self.z, self.slot, kind)
+            ri, si, t = caster.all_hits(rays)
         self.last_rays = (ox, oy, ang)  # kept for drawing
         seg = caster.current
         paint = self._paint_compiled if getattr(caster, "compiled", False) else self._paint
