@@ -86,6 +86,8 @@ class PlayerClient:
                 connect or wire.endpoint(host, port), timeout, name, zenoh_config
             )
         self.transport = transport
+        #: a transport that queues what arrives (Zenoh's) is read by Read in its own thread
+        self._pump = getattr(transport, "pump", None)
         self.host, self.port = host, port
         transport.open(self.client_id, self._deliver)
         info = wire.unpack(
@@ -217,6 +219,19 @@ class PlayerClient:
         if msg is not None and not self._first_read:
             proxy._update(msg)
 
+    def _await(self, timeout: float) -> None:
+        """Wait up to ``timeout`` s for data (the caller holds the lock): a transport that
+        queues (``pump``) is read in this thread, with the lock let go; else the delivering
+        thread notifies."""
+        if self._pump is None:
+            self._cond.wait(timeout)
+            return
+        self._cond.release()
+        try:
+            self._pump(timeout)
+        finally:
+            self._cond.acquire()
+
     def _ready_for(self, target: int) -> bool:
         c = self._clock_in
         if c is None or c.get("tick", -1) < target:
@@ -236,9 +251,8 @@ class PlayerClient:
         """
         if self._closed:
             raise PlayerError("PlayerClient::Read()", "client is closed")
-        pump = getattr(self.transport, "pump", None)  # a transport that queues: read it here
-        if pump is not None:
-            pump(0.0)  # what has arrived so far (a passive client reads the newest step)
+        if self._pump is not None:
+            self._pump(0.0)  # what has arrived so far (a passive client reads the newest step)
         with self._cond:
             if self._first_read:
                 target = self._clock_in.get("tick", 0) if self._clock_in else 0
@@ -278,14 +292,7 @@ class PlayerClient:
                         "PlayerClient::Read()",
                         f"no data from {self.prefix} for {self._read_timeout:g} s",
                     )
-                if pump is not None:
-                    self._cond.release()
-                    try:
-                        pump(min(left, ALIVE_CHECK_S))
-                    finally:
-                        self._cond.acquire()
-                else:
-                    self._cond.wait(min(left, ALIVE_CHECK_S))
+                self._await(min(left, ALIVE_CHECK_S))
                 waited = True
             self._adopt()
         self._first_read = False
@@ -315,25 +322,17 @@ class PlayerClient:
     def Peek(self, timeout: int = 0) -> bool:
         """True if new data is waiting (waits up to ``timeout`` ms)."""
         deadline = time.monotonic() + timeout / 1000.0
-        pump = getattr(self.transport, "pump", None)
-        pumped = False
+        looked = False  # a queueing transport is looked at once even with no time to wait
         with self._cond:
             while True:
                 c = self._clock_in
                 if self._first_read or (c is not None and c.get("tick", -1) > self._clock["tick"]):
                     return True
                 left = deadline - time.monotonic()
-                if left <= 0 and (pump is None or pumped):
+                if left <= 0 and (self._pump is None or looked):
                     return False
-                if pump is not None:
-                    self._cond.release()
-                    try:
-                        pump(max(left, 0.0))
-                    finally:
-                        self._cond.acquire()
-                    pumped = True
-                    continue
-                self._cond.wait(left)
+                self._await(max(left, 0.0))
+                looked = True
 
     def ReadIfWaiting(self) -> None:
         if self.Peek():

@@ -15,6 +15,7 @@ the endpoint (:class:`ConfigError`).
 
 from __future__ import annotations
 
+import copy
 import json
 import re
 from typing import Any
@@ -67,7 +68,7 @@ def defaults(mode: str) -> dict[str, Any]:
     d: dict[str, Any] = {"mode": mode, "scouting": {"multicast": {"enabled": False}}}
     if mode == "router":  # routers tell each other about peers; a client needs none
         d["scouting"]["gossip"] = {"enabled": True}
-    d["transport"] = json.loads(json.dumps(LOWLATENCY))
+    d["transport"] = copy.deepcopy(LOWLATENCY)
     return d
 
 

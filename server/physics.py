@@ -163,8 +163,6 @@ class Physics:
     def _static_clearance(self, xy: np.ndarray) -> np.ndarray:
         if self.grid is None:
             return np.full(len(xy), np.inf)
-        if len(xy) == 1:  # one robot: scalar arithmetic, a tenth of the array calls' cost
-            return np.array([self._clearance_at(float(xy[0, 0]), float(xy[0, 1]))])
         ij = np.floor((xy - self.grid_origin) / self.grid_cell).astype(np.int64)
         h, w = self.grid.shape
         inside = (ij[:, 0] >= 0) & (ij[:, 0] < w) & (ij[:, 1] >= 0) & (ij[:, 1] < h)

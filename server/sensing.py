@@ -73,18 +73,19 @@ class Sensing:
                 a.prepare(caster, start_poses)
         self.fused = self._fuse(start_poses)
         self._others = [a for a in arrays.values() if hasattr(a, "prepare")]
-        self._alone = self._rays_on_the_only_body()
+        #: every ray, cameras' too, rides on the world's only robot body (an e-puck alone):
+        #: the compiled caster never needs that body placed and binned
+        self._alone = getattr(caster, "compiled", False) and self._on_the_only_body(
+            [a.slot for a in arrays.values()]
+        )
 
-    def _rays_on_the_only_body(self) -> bool:
-        """Every ray (cameras' too) is carried by the one robot with a body: the compiled
-        caster skips a ray's own robot, so robot bodies never need moving (an e-puck alone in
-        its world: no placing and binning of its outline every step)."""
-        if not getattr(self.caster, "compiled", False):
-            return False
+    def _on_the_only_body(self, slots: list[np.ndarray]) -> bool:
+        """Every ray of ``slots`` is carried by the one robot that has a body (or no robot has
+        one): a ray never hits its own robot, so no such ray can hit a moving segment."""
         bodies = np.unique(self.caster.templates.slot)
-        if len(bodies) != 1:
-            return False
-        return all(bool(np.all(a.slot == bodies[0])) for a in self.arrays.values())
+        if len(bodies) == 0:
+            return True
+        return len(bodies) == 1 and all(bool(np.all(s == bodies[0])) for s in slots)
 
     def _fuse(self, start_poses: np.ndarray) -> FusedPlan | None:
         """One mask matrix for every first-hit array's rays, when the world is small."""
@@ -100,7 +101,6 @@ class Sensing:
         compiled = getattr(self.caster, "compiled", False)
         if compiled:  # one call casts any number of rays of any kinds
             slot = np.concatenate([a.slot for a in arrays])
-            bodies = np.unique(self.caster.templates.slot)
             return FusedPlan(
                 np.vstack([a.local for a in arrays]),
                 slot,
@@ -109,7 +109,7 @@ class Sensing:
                 tuple(parts),
                 np.concatenate([a.z for a in arrays]),
                 np.concatenate([np.full(len(a.local), a.ray_kind) for a in arrays]),
-                len(bodies) == 0 or (len(bodies) == 1 and bool(np.all(slot == bodies[0]))),
+                self._on_the_only_body([slot]),
                 raycast.one_robot(slot),
             )
         self.caster.update(start_poses)

@@ -220,8 +220,8 @@ def _client_for(job: dict):
     if job.get("inprocess"):
         from ..server.inprocess import InProcessTransport
 
-        w, quit_time = _local_world(file)
-        w.quit_time = job["limit"] if job["limit"] is not None else quit_time
+        w = _local_world(file)
+        w.quit_time = _limit(job)
         w.reset(job["seed"])
         return PlayerClient(transport=InProcessTransport(w), robot="r0")
     endpoint = _server_for(file, job["limit"])
@@ -234,8 +234,8 @@ def _client_for(job: dict):
     return client
 
 
-#: This worker's worlds for in-process runs: file -> (world, the file's quit_time).
-_WORLDS: dict[str, tuple] = {}
+#: This worker's worlds for in-process runs: file -> world.
+_WORLDS: dict[str, object] = {}
 #: Routes to the goal of fixed-layout worlds: file -> (route, the start's distance (m)).
 _ROUTES: dict[str, tuple] = {}
 #: One world per file to lay out for routes (sensing off).
@@ -251,13 +251,19 @@ def _quit_time(file: str) -> float | None:
     return q if q > 0 else None
 
 
-def _local_world(file: str) -> tuple:
-    """This worker's own copy of a world for in-process runs, and the file's quit_time."""
+def _limit(job: dict) -> float:
+    """A run's time limit (s): --limit, else the world's quit_time (0: none)."""
+    if job["limit"] is not None:
+        return job["limit"]
+    return _quit_time(world_path(job["world_file"])) or 0.0
+
+
+def _local_world(file: str):
+    """This worker's own copy of a world for in-process runs."""
     from ..server import world as world_mod
 
     if file not in _WORLDS:
-        w = world_mod.load(file, 0)
-        _WORLDS[file] = (w, w.quit_time)
+        _WORLDS[file] = world_mod.load(file, 0)
     return _WORLDS[file]
 
 
@@ -333,8 +339,7 @@ def run_job(job: dict) -> dict:
         client.close()
         if finish is not None:
             finish()
-    # the run's time limit: --limit, or else the world's quit_time (not this run's task time)
-    limit = job["limit"] if job["limit"] is not None else _quit_time(world_path(job["world_file"]))
+    limit = _limit(job) or None  # --limit or the world's quit_time, not this run's task time
     goal = out.status == "goal"
     return {
         "world": job["world"],

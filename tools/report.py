@@ -242,28 +242,15 @@ def write_boxplots(records: Sequence[Mapping], path: str | Path) -> Path:
             ax.set_ylabel(label)
             if row == 0:
                 limit = max(float(r.get("limit") or math.nan) for r in rs)
-                reached = any(float(r["t"]) >= limit for r in rs)
-                if math.isfinite(limit) and not reached:  # a line there would squash the boxes
-                    ax.text(
-                        0.02,
-                        0.97,
-                        f"limit {limit:g} s (no run reached it)",
-                        fontsize=7,
-                        color="gray",
-                        va="top",
-                        transform=ax.transAxes,
-                    )
-                elif math.isfinite(limit):
-                    ax.axhline(limit, color="gray", ls="--", lw=0.8)
-                    ax.text(
-                        0.02,
-                        limit,
-                        f"limit {limit:g} s",
-                        fontsize=7,
-                        color="gray",
-                        va="bottom",
-                        transform=ax.get_yaxis_transform(),
-                    )
+                if math.isfinite(limit):
+                    if any(float(r["t"]) >= limit for r in rs):
+                        ax.axhline(limit, color="gray", ls="--", lw=0.8)
+                        at = (limit, "bottom", ax.get_yaxis_transform(), "")
+                    else:  # a line up there would squash the boxes
+                        at = (0.97, "top", ax.transAxes, " (no run reached it)")
+                    y, va, where, note = at
+                    ax.text(0.02, y, f"limit {limit:g} s{note}", fontsize=7, color="gray",
+                            va=va, transform=where)  # fmt: skip
                 ax.set_title(f"{w.upper()}: task time", fontsize=10)
             else:
                 ax.set_title(f"{w.upper()}: score (σ = {s:.1f} s)", fontsize=10)

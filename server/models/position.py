@@ -130,9 +130,7 @@ class PositionArray:
             m.slot = i
         self.drive = np.array([DRIVES.index(m.drive) for m in models], dtype=np.int8)
         self.odom = np.array([m.localization == "odom" for m in models], dtype=bool)
-        self._gps = ~self.odom
         self._any_odom = bool(self.odom.any())
-        self._all_gps = not self._any_odom
         vb = np.array([m.velocity_bounds for m in models], dtype=float).reshape(n, 8)
         self.vmin = vb[:, [0, 2, 6]]
         self.vmax = vb[:, [1, 3, 7]]
@@ -262,16 +260,15 @@ class PositionArray:
             half = w * g.axle / 2.0
             self.encoders[i, 0] += (v - half) / (g.radius * g.step) * dt
             self.encoders[i, 1] += (v + half) / (g.radius * g.step) * dt
-        if self._all_gps:
+        if not self._any_odom:  # gps everywhere (the usual case): the estimate is the pose
             self.est[:] = poses
             return
-        gps = self._gps
+        gps = ~self.odom
         self.est[gps] = poses[gps]
-        if self._any_odom:
-            o = self.odom
-            d = self.vel[o] * dt * (1.0 + self.odom_err[o])
-            a = np.arctan2(np.sin(self.est[o, 2] + d[:, 2]), np.cos(self.est[o, 2] + d[:, 2]))
-            c, s = np.cos(a), np.sin(a)
-            self.est[o, 0] += d[:, 0] * c - d[:, 1] * s
-            self.est[o, 1] += d[:, 0] * s + d[:, 1] * c
-            self.est[o, 2] = a
+        o = self.odom
+        d = self.vel[o] * dt * (1.0 + self.odom_err[o])
+        a = np.arctan2(np.sin(self.est[o, 2] + d[:, 2]), np.cos(self.est[o, 2] + d[:, 2]))
+        c, s = np.cos(a), np.sin(a)
+        self.est[o, 0] += d[:, 0] * c - d[:, 1] * s
+        self.est[o, 1] += d[:, 0] * s + d[:, 1] * c
+        self.est[o, 2] = a
