@@ -131,6 +131,8 @@ def _evaluate_in(
     limit = p.ltl.time_limit_s
     w.quit_time = min(quit_time, limit) if quit_time > 0 else limit
     w.reset(seed)
+    if w.place_boxes:  # re-placed from the seed: the route runs round this layout
+        route = Route(w)
     g = genome_mod.Genome((BehaviourSet(0, 1.0, 0, tuple(behaviours)),), "<ltl>")
     replaced = [0]
     initial, below = p.ltl.initial_score, p.ltl.replace_below

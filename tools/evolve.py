@@ -77,9 +77,15 @@ from .ga import (
     initial_populations,
 )
 
-#: Every robot runs in both (chosen): the training world and its mirror image, whose route
-#: runs the other way round, so a one-direction wall follower cannot win.
-DEFAULT_WORLDS = ("worlds/training.world", "worlds/training-mirror.world")
+#: Every robot runs in all three (chosen): the training world and its mirror image, whose
+#: route runs the other way round, so a one-direction wall follower cannot win; and the open
+#: room, whose block among obstacles must be searched for (issue 23: the room chain never asks
+#: for a search of open space, so no set had one).
+DEFAULT_WORLDS = (
+    "worlds/training.world",
+    "worlds/training-mirror.world",
+    "worlds/training-open.world",
+)
 
 
 class EvolveError(UserError):
