@@ -199,3 +199,18 @@ def test_every_step_starts_from_the_papers_reading():
     }
     paper = {(s, k) for s, kv in calibrate.PAPER.items() for k in kv}
     assert keys - paper == {("pioneer", "similarity_tau"), ("idiotypic", "k1"), ("idiotypic", "b")}
+
+
+def test_the_pioneer_arena_is_the_open_room_at_scale_k():
+    e = world_mod.load(str(worldgen.OPEN), 0)
+    p = world_mod.load(str(worldgen.OPEN_PIONEER), 0)
+    k = worldgen.PIONEER_SCALE
+    bx, by = (b - c for b, c in zip(p.bounds()[2:], p.bounds()[:2], strict=True))
+    ax, ay = (b - c for b, c in zip(e.bounds()[2:], e.bounds()[:2], strict=True))
+    assert bx == pytest.approx(ax * k, rel=0.02) and by == pytest.approx(ay * k, rel=0.02)
+    assert list(p.robots) == ["r0"] and p.robots["r0"].entity.declared == "p3dx"
+    assert p.place_clearance == pytest.approx(e.place_clearance * k)
+    for seed in (1000, 1001):  # every seeded layout reachable by the Pioneer
+        p.reset(seed)
+        assert Route(p).remaining(*map(float, p.poses[0, :2])) < 40.0
+    assert set(calibrate.WORLDS) == {"training-pioneer", "clutter", "open-pioneer"}

@@ -22,6 +22,7 @@ from zenstage.tools import checkpoint, common, evaluation, evolve, ga
 from zenstage.tools.route import Route
 
 TRAINING = str(WORLDS / "training.world")
+OPEN = str(WORLDS / "training-open.world")
 #: A short evaluation limit keeps the small evolutions of these tests to seconds.
 SHORT = "[ltl]\ntime_limit_s = 40.0\nmax_generations = 3\n"
 SMALL = ["--populations", "2", "--size", "4", "--mutation", "0.05", "--seed", "3"]
@@ -415,3 +416,29 @@ def test_the_shipped_genome_is_done_by_its_documented_command():
     )  # fmt: skip
     assert r.returncode == 0, r.stderr
     assert "is done" in r.stderr
+
+
+def test_the_open_room_is_re_placed_from_the_seed_and_its_route_follows_the_layout():
+    # the LTL's open-room search task: block, obstacles and start are drawn from the seed, and
+    # an evaluation measures progress round the layout it runs in, not the file's nominal one
+    w = world_mod.load(OPEN, 0)
+    layouts = []
+    for seed in (3, 4, 3):
+        w.reset(seed)
+        block = next(m for m in w.models if m.name == "block")
+        layouts.append((tuple(w.poses[0]), tuple(block.pose[:2])))
+        route = Route(w)
+        x, y = w.poses[0, :2]
+        assert 0.0 < route.remaining(float(x), float(y)) < 5.0  # reachable, and not at the goal
+        bx, by = block.pose[:2]
+        assert route.remaining(float(bx) + 0.07, float(by)) == 0.0  # beside the block: arrived
+    assert layouts[0] == layouts[2] and layouts[0] != layouts[1]
+
+
+def test_an_evaluation_in_the_open_room_repeats_from_its_seed(short_params):
+    p = params_mod.load(short_params)
+    robot = ga.random_robot(np.random.default_rng(5), p)
+    task = evaluation.make_task([0, 0], (OPEN,), short_params, 23, robot)
+    a, b = evaluation.evaluate(dict(task)), evaluation.evaluate(dict(task))
+    assert a == b and a["runs"][0]["world"] == "training-open.world"
+    assert 0.0 <= a["progress"] <= 1.0

@@ -8,14 +8,17 @@ The transfer paper tuned its Pioneer "by empirical observation of navigation thr
 environments". zenstage does the same, in the open and never on the test worlds S1-S3: the
 Pioneer runs the STL controller (both modes, in-process, the same trajectories as over Zenoh)
 in ``worlds/calibration/training-pioneer.world`` (the e-puck's training world at the Pioneer's
-scale) and ``worlds/calibration/clutter.world`` (three cluttered rooms), from pair seeds drawn
-from ``--seed`` (1000: apart from the experiment's 0).
+scale), ``worlds/calibration/clutter.world`` (three cluttered rooms) and
+``worlds/calibration/open-pioneer.world`` (the e-puck's open room at the Pioneer's scale: a blue
+block to search for among obstacles, re-placed per seed), from pair seeds drawn from ``--seed``
+(1000: apart from the experiment's 0 and the suite's).
 
 Three marks to compare with, read and not used to choose: before the steps, the e-puck in its
-own training world with the defaults (both modes) and each behaviour set of the genome alone on
-the e-puck there (RL only, no network), which says how competent the LTL phase made every set;
-after them, each competent set alone on the Pioneer in the calibration worlds under the chosen
-constants, which says how well one set translates apart from the network's mixing of sets.
+own training worlds (the rooms and the open room) with the defaults (both modes) and each
+behaviour set of the genome alone on the e-puck there (RL only, no network), which says how
+competent the LTL phase made every set; after them, each competent set alone on the Pioneer
+in the calibration worlds under the chosen constants, which says how well one set translates
+apart from the network's mixing of sets.
 
 The choices are made one after another (``STEPS``). A step tries each of its candidates on top
 of what the steps before it chose, starting from the paper's reading of everything; the
@@ -62,9 +65,11 @@ CALIBRATION = worldgen.WORLDS / "calibration"
 WORLDS = {
     "training-pioneer": CALIBRATION / "training-pioneer.world",
     "clutter": CALIBRATION / "clutter.world",
+    "open-pioneer": worldgen.OPEN_PIONEER,
 }
-#: The e-puck's own world, run once with the defaults as the mark to compare with.
-EPUCK_WORLD = ("training", worldgen.TRAINING)
+#: The e-puck's own worlds, the rooms and the open room, run with the defaults as the mark to
+#: compare with (the whole genome, and each set alone).
+EPUCK_WORLDS = {"training": worldgen.TRAINING, "training-open": worldgen.OPEN}
 MODES = (IDIOTYPIC, RL)
 REPORT_FILE = "calibration.md"
 
@@ -349,45 +354,53 @@ class Calibration:
         return str(path), hashlib.sha256(blob).hexdigest()[:16]
 
     def reference(self, genome: str) -> list[dict]:
-        """The e-puck in its training world with the defaults (the mark to compare with)."""
-        name, file = EPUCK_WORLD
+        """The e-puck in its training worlds with the defaults (the mark to compare with)."""
         path, sha = self._params_file("reference-epuck", {})
-        recs = self._run(
-            _jobs(name, file, "epuck", genome, path, self.args),
-            {"step": "reference", "candidate": "epuck", "params_sha": sha},
-        )
+        tag = {"step": "reference", "candidate": "epuck", "params_sha": sha}
+        recs = []
+        for name, file in EPUCK_WORLDS.items():
+            recs += self._run(_jobs(name, file, "epuck", genome, path, self.args), tag)
         self.lines += [
-            "## Reference: the e-puck in training.world (defaults)",
+            "## Reference: the e-puck in its training worlds (defaults)",
             "",
-            "| mode | goals, mean t, mean c |",
-            "|---|---|",
-            *[f"| {m} | {_cell([r for r in recs if r['mode'] == m])} |" for m in MODES],
+            "| mode | " + " | ".join(EPUCK_WORLDS) + " |",
+            "|---|" + "---|" * len(EPUCK_WORLDS),
+            *[
+                f"| {m} | "
+                + " | ".join(
+                    _cell([r for r in recs if r["mode"] == m and r["world"] == w])
+                    for w in EPUCK_WORLDS
+                )
+                + " |"
+                for m in MODES
+            ],
             "",
         ]
         return recs
 
     def sets_alone(self, genome: str) -> list[dict]:
-        """Each behaviour set alone (RL, no network) on the e-puck in its training world: how
-        competent the LTL phase made every set, not only the best one."""
+        """Each behaviour set alone (RL, no network) on the e-puck in its training worlds (the
+        rooms and the open room): how competent the LTL phase made every set, not only the
+        best one."""
         g = genome_mod.read(genome)
-        name, file = EPUCK_WORLD
         path, sha = self._params_file("reference-epuck", {})
         rows = []
         every = []
         for k, st in enumerate(g.sets):
             one = self.out / f"set-{k}.txt"
             genome_mod.write(one, [dataclasses.replace(st, index=0)], f"set {k} of {genome}")
-            jobs = [j for j in _jobs(name, file, "epuck", str(one), path, self.args, (RL,))]
-            recs = self._run(
-                jobs, {"step": "sets-alone", "candidate": f"set-{k}", "params_sha": sha}
-            )
-            rows.append(f"| {k} | {_cell(recs)} |")
-            every += recs
+            tag = {"step": "sets-alone", "candidate": f"set-{k}", "params_sha": sha}
+            cells = []
+            for name, file in EPUCK_WORLDS.items():
+                recs = self._run(_jobs(name, file, "epuck", str(one), path, self.args, (RL,)), tag)
+                cells.append(_cell(recs))
+                every += recs
+            rows.append(f"| {k} | " + " | ".join(cells) + " |")
         self.lines += [
-            "## Each set alone: the e-puck in training.world, RL only (no network)",
+            "## Each set alone: the e-puck in its training worlds, RL only (no network)",
             "",
-            "| set | goals, mean t, mean c |",
-            "|---|---|",
+            "| set | " + " | ".join(EPUCK_WORLDS) + " |",
+            "|---|" + "---|" * len(EPUCK_WORLDS),
             *rows,
             "",
         ]

@@ -8,6 +8,8 @@ that the bundled files are what this makes, so the derived worlds never drift fr
   one-direction wall follower cannot win (the issue's "one competent set").
 - ``worlds/calibration/training-pioneer.world``: every length of training.world times
   ``PIONEER_SCALE``, the robot a ``p3dx``: the Pioneer's version of the e-puck's task.
+- ``worlds/calibration/open-pioneer.world``: the same for ``worlds/training-open.world``, the
+  open room whose block must be searched for (its re-placement boxes and clearance scale too).
 
 The transformation only touches ``pose [x y z a]`` and ``size [x y z]`` tuples of the model
 lines below the ``# ---- outer walls`` marker, which is all the training world uses.
@@ -25,6 +27,8 @@ from .common import WORLDS
 TRAINING = WORLDS / "training.world"
 MIRROR = WORLDS / "training-mirror.world"
 PIONEER = WORLDS / "calibration" / "training-pioneer.world"
+OPEN = WORLDS / "training-open.world"
+OPEN_PIONEER = WORLDS / "calibration" / "open-pioneer.world"
 #: The training world's width (m): its outer walls run from x = 0 to x = 1.5.
 TRAINING_WIDTH_M = 1.5
 #: Chosen: the length scale from the e-puck to the Pioneer, the P3-DX's body length over the
@@ -122,10 +126,74 @@ window
     return head + "\n".join(lines).rstrip() + "\n"
 
 
+#: Where the open room's models begin (its obstacle kinds: their sizes scale too).
+OPEN_MARK = "# ---- obstacle kinds"
+_OPEN_TUPLE = re.compile(r"(pose|size|place_random) \[ ([^\]]+) \]")
+
+
+def scaled_open(text: str, k: float = PIONEER_SCALE) -> str:
+    """training-open.world at k times its size with a P3-DX for the e-puck (comments dropped):
+    the Pioneer's calibration arena, open and cluttered, with the block re-placed per seed."""
+
+    def grow(m: re.Match) -> str:
+        v = [float(x) for x in m.group(2).split()]
+        v = [*(x * k for x in v[:3]), v[3]] if m.group(1) == "pose" else [x * k for x in v]
+        return f"{m.group(1)} [ " + " ".join(_fmt(x) for x in v) + " ]"
+
+    clearance = float(re.search(r"^place_clearance ([0-9.]+)", text, re.M).group(1))
+    body = _OPEN_TUPLE.sub(grow, text[text.index(OPEN_MARK) :]).replace("epuck( ", "p3dx( ")
+    lines: list[str] = []
+    for line in body.splitlines():
+        if line.startswith("# ----"):
+            lines.append(line)
+            continue
+        line = re.sub(r"\s*#.*", "", line).rstrip()
+        if line or (lines and lines[-1]):
+            lines.append(line)
+    head = f"""# open-pioneer.world - calibration arena: training-open.world at the Pioneer's scale.
+#
+# Every length of the e-puck's open room times k = {k:g} (the P3-DX's body length over the
+# e-puck's diameter, 0.44 / 0.07 m, the transfer paper's Table 1), angles kept: a
+# {1.8 * k:.4g} x {1.4 * k:.4g} m room with ten obstacles {0.1 * k:.3g} m high and a blue block
+# ({0.05 * k:.3g} m, its goal zone {0.16 * k:.3g} m square), obstacles, block and robot re-placed
+# from the seed. Made by `zenstage calibrate --make-worlds` from training-open.world (do not
+# edit); a test checks that this file is what it makes.
+#
+# A calibration world: the Pioneer-side constants are chosen here, in training-pioneer.world
+# and in clutter.world (tools/calibrate.py), never on the test worlds S1-S3 or the suite.
+
+include "../pioneer.inc"
+include "../map.inc"
+
+quit_time 900        # the transfer paper's fail limit (s)
+interval_sim 100     # ms per step
+resolution 0.02
+speedup -1           # as fast as possible
+paused 0
+place_clearance {_fmt(clearance * k)}
+
+window
+(
+  size [ 1000 800 ]
+  scale {520 / k:.0f}            # pixels per metre
+  center [ {0.9 * k:.4g} {0.7 * k:.4g} ]
+  rotate [ 0 0 ]
+  show_data 1
+)
+
+"""
+    return head + "\n".join(lines).rstrip() + "\n"
+
+
 def derived() -> dict[Path, str]:
     """Each derived world file and the text it should hold."""
     text = TRAINING.read_text(encoding="utf-8")
-    return {MIRROR: mirrored(text), PIONEER: scaled(text), CAVE: cave_world_text(cave_mask())}
+    return {
+        MIRROR: mirrored(text),
+        PIONEER: scaled(text),
+        OPEN_PIONEER: scaled_open(OPEN.read_text(encoding="utf-8")),
+        CAVE: cave_world_text(cave_mask()),
+    }
 
 
 def write_all() -> list[Path]:
