@@ -30,15 +30,15 @@ def test_tiny_experiment_writes_every_output(tmp_path):
     )  # fmt: skip
     assert r.returncode == 0, r.stderr
     recs = _records(out)
-    assert len(recs) == 2 * 2 * 2  # worlds x runs x modes
+    assert len(recs) == 2 * 2 * 4  # worlds x runs x modes (all four by default)
     keys = {(x["world"], x["mode"], x["run"]) for x in recs}
-    assert len(keys) == 8
+    assert len(keys) == 16 and {x["mode"] for x in recs} == set(experiment.MODES)
     for x in recs:
         assert x["platform"] == "pioneer" and x["limit"] == 15.0
         assert x["outcome"] in ("goal", "timeout") and x["t"] <= 15.0
         assert len(x["path"]) >= 2 and len(x["path"][0]) == 3
         assert x["world_file"] == f"worlds/{x['world']}.world"
-    # both modes of a pair share the seed; in S3 the seed re-places the layout
+    # every mode of a pair shares the seed; in S3 the seed re-places the layout
     for w in ("s1", "s3"):
         for k in range(2):
             a = [x for x in recs if x["world"] == w and x["run"] == k]
@@ -50,11 +50,13 @@ def test_tiny_experiment_writes_every_output(tmp_path):
         assert (out / name).stat().st_size > 500, name
     md = (out / "table2.md").read_text()
     assert "S1" in md and "S3" in md and "176" in md  # ours beside the paper's
-    assert "experiment: s1: idiotypic t" in r.stdout
+    assert "sig. t vs single" in md and "random F %" in md  # the baselines beside them
+    assert "experiment: s1: idiotypic t" in r.stdout and "p(t) vs random" in r.stdout
 
 
-#: Runs long enough (simulated 120 s, some seconds of wall time) to be cut in the middle.
-RESUME = ["--runs", "2", "--limit", "120", "--seed", "5"]
+#: Runs long enough (simulated 120 s, some seconds of wall time) to be cut in the middle; the
+#: paper's two modes (--modes) keep it to four runs.
+RESUME = ["--runs", "2", "--limit", "120", "--seed", "5", "--modes", "idiotypic", "rl"]
 #: Generous: the issue's bound is 2 s; this only catches a hang (measured figures: README).
 SIGINT_BOUND_S = 6.0
 
@@ -151,7 +153,7 @@ def test_epuck_protocol_in_the_training_world(tmp_path):
     )  # fmt: skip
     assert r.returncode == 0, r.stderr
     recs = _records(out)
-    assert {x["platform"] for x in recs} == {"epuck"} and len(recs) == 2
+    assert {x["platform"] for x in recs} == {"epuck"} and len(recs) == 4
     assert (out / "trails-training.png").exists()
 
 
@@ -186,7 +188,7 @@ def test_dask_cluster_runs_the_experiment_and_leaves_no_server(tmp_path):
         )  # fmt: skip
         assert r.returncode == 0, r.stderr
         assert "on 2 workers" in r.stdout
-    assert len(_records(out)) == 2
+    assert len(_records(out)) == 4
     deadline = time.monotonic() + 20
     while _servers(out) and time.monotonic() < deadline:
         time.sleep(0.2)
@@ -211,7 +213,7 @@ def test_record_keeps_a_rerun_recording_per_run(tmp_path):
                 timeout=300)  # fmt: skip
     assert r.returncode == 0, r.stderr
     files = sorted(p.name for p in rec.iterdir())
-    assert files == ["s1-idiotypic-00.rrd", "s1-rl-00.rrd"]
+    assert files == [f"s1-{m}-00.rrd" for m in ("idiotypic", "random", "rl", "single")]
     for f in files:
         rows = Counter()
         for ch in RrdReader(str(rec / f)).stream():

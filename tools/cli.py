@@ -2,8 +2,9 @@
 
 Serve a Stage world's robots over Zenoh (serve), connect controllers to them (run, demo),
 draw and step worlds (render, sim), evolve e-puck behaviours (evolve), run the transfer
-experiment and look into it (experiment, analyze, calibrate), keep a run at the wire and play
-it again (record, replay), and measure it all (bench).
+experiment and look into it (experiment, analyze, calibrate), generate test worlds
+(worldgen), keep a run at the wire and play it again (record, replay), and measure it all
+(bench).
 ``zenstage COMMAND --help`` describes each command and its options, with their defaults.
 """
 
@@ -249,6 +250,12 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     return experiment.main(args)
 
 
+def cmd_worldgen(args: argparse.Namespace) -> int:
+    from . import families
+
+    return families.main(args)
+
+
 def cmd_analyze(args: argparse.Namespace) -> int:
     from . import analyze
 
@@ -378,7 +385,7 @@ def build_parser() -> argparse.ArgumentParser:
     d = command("demo", "server + the STL Pioneer over Zenoh on a bundled world, with a picture")
     d.add_argument("--world", help="world file (none given: worlds/s1.world)")
     d.add_argument("--genome", help=GENOME_HELP)
-    d.add_argument("--mode", default="idiotypic", help="idiotypic or rl")
+    d.add_argument("--mode", default="idiotypic", help="idiotypic, rl, single or random")
     d.add_argument("--steps", type=int, default=0, help="stop after this many cycles (0: episode)")
     d.add_argument("--seed", type=int, default=1, help="seed of the world and the controller")
     d.add_argument("-o", "--output", default="demo-trail.png", help="the trail picture (PNG)")
@@ -408,7 +415,16 @@ def build_parser() -> argparse.ArgumentParser:
     e.set_defaults(func=cmd_evolve)
 
     x = command("experiment", "the transfer experiment: Table 2, trails, box plots")
-    x.add_argument("--worlds", nargs="+", default=["s1", "s2", "s3"], help="bundled names or files")
+    xw = x.add_mutually_exclusive_group()
+    xw.add_argument(
+        "--worlds", nargs="+", default=["s1", "s2", "s3"], help="bundled names or files"
+    )
+    xw.add_argument(
+        "--suite",
+        metavar="DIR",
+        help="a folder of generated worlds (FAMILY-NN.world, zenstage worldgen): --runs pair "
+        "seeds per family, spread over its worlds, instead of --runs per world",
+    )
     x.add_argument("--runs", type=int, default=30, help="runs per world and mode")
     x.add_argument("--genome", help=GENOME_HELP)
     x.add_argument("--out", default="results", help="directory for runs.jsonl and the report")
@@ -418,10 +434,23 @@ def build_parser() -> argparse.ArgumentParser:
     x.add_argument("--seed", type=int, default=0, help="seed of every pair seed")
     x.add_argument("--limit", type=float, help="fail limit in s (none given: the world's)")
     x.add_argument(
+        "--modes",
+        nargs="+",
+        metavar="MODE",
+        help="only these of idiotypic, rl, single, random (none given: all four)",
+    )
+    x.add_argument(
         "--record", metavar="DIR", help="also a Rerun recording per run (world and mind) in DIR"
     )
     _add_run_options(x)
     x.set_defaults(func=cmd_experiment)
+
+    g = command("worldgen", "generate seeded Pioneer test worlds: room mazes or open arenas")
+    g.add_argument("--family", required=True, choices=["maze", "arena"], help="which kind")
+    g.add_argument("--seed", type=int, required=True, help="the first world's seed (N)")
+    g.add_argument("--count", type=int, default=1, help="worlds, from seeds N, N + 1, ...")
+    g.add_argument("--out", required=True, help="an existing folder for FAMILY-NN.world")
+    g.set_defaults(func=cmd_worldgen)
 
     a = command("analyze", "diagnostics of an experiment's runs, per world and mode")
     a.add_argument("runs", help="a runs.jsonl (or the folder that holds it)")

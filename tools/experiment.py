@@ -2,14 +2,20 @@
 
     zenstage experiment [--worlds s1 s2 s3] [--runs 30] [--genome genomes/epuck-evolved.txt]
                         [--out results/] [--platform pioneer|epuck] [--seed N] [--limit S]
-                        [--params FILE] [--workers K | --scheduler tcp://HOST:8786]
+                        [--params FILE] [--modes idiotypic rl single random]
+                        [--workers K | --scheduler tcp://HOST:8786]
 
-For each world, ``--runs`` idiotypic and as many RL-only runs of the STL controller, each over
+For each world, ``--runs`` runs of the STL controller in each of ``--modes`` (default all four:
+the idiotypic network, RL only, and the baselines ``single``, the fittest set alone, and
+``random``, a random set each cycle), each over
 Zenoh against a real ``zenstage serve`` process: every worker keeps one server (restarted only
 when its world changes) and resets it through the simulation interface before each run, with
-the run's pair seed. Run k of both modes shares that seed, so in S3, whose obstacles, block and
-start are re-placed on reset, both modes meet the same layout (paired data). A run that has not
+the run's pair seed. Run k of every mode shares that seed, so in S3, whose obstacles, block and
+start are re-placed on reset, all modes meet the same layout (paired data). A run that has not
 reached the goal by the limit (the world's quit_time, 900 s, or ``--limit``) fails.
+
+``--suite DIR`` runs a folder of generated worlds (``zenstage worldgen``; ``tools/suite.py``)
+instead: ``--runs`` pair seeds per family, spread over its worlds, every mode sharing each.
 
 ``OUT/runs.jsonl`` gets one line per run as it ends (flushed and fsynced); the same command
 after an interruption runs only what is missing. Each record keeps the run's fingerprint: content
@@ -41,8 +47,8 @@ import numpy as np
 from ..client.stl import genome as genome_mod
 from ..client.stl import params as params_mod
 from ..client.stl.loop import PoseTrail
-from ..client.stl.network import IDIOTYPIC, RL
-from . import analyze, report, stats
+from ..client.stl.network import MODES
+from . import analyze, report, stats, suite
 from .common import (
     EXIT_INTERRUPTED,
     EXIT_USER_ERROR,
@@ -59,7 +65,6 @@ from .executors import Executor, make_executor
 
 RUNS_FILE = "runs.jsonl"
 DIAGNOSTICS_FILE = "diagnostics.md"
-MODES = (IDIOTYPIC, RL)
 #: Poses kept for the trail pictures: one every this many control cycles (0.1 s each).
 PATH_EVERY = 5
 PLATFORM_OF_WORLD = {"training": "epuck"}
@@ -141,13 +146,27 @@ def world_path(shown: str) -> str:
     return str(p if p.is_absolute() else ROOT / p)
 
 
+def modes_of(args: argparse.Namespace) -> tuple[str, ...]:
+    """The modes to run: ``--modes`` in ``MODES``' order, without repeats (none given: all)."""
+    chosen = getattr(args, "modes", None) or MODES
+    unknown = [m for m in chosen if m not in MODES]
+    if unknown:
+        raise ExperimentError(
+            f"--modes {unknown[0]!r} is not a mode; choose from {', '.join(MODES)}"
+        )
+    return tuple(m for m in MODES if m in chosen)
+
+
 def jobs_for(args: argparse.Namespace) -> list[Job]:
+    if getattr(args, "suite", None):  # --suite: per family, pair seeds spread over its worlds
+        return suite.jobs_for(args)
     jobs = []
+    modes = modes_of(args)
     for name in args.worlds:
         short, path = resolve_world(name)
         for k in range(args.runs):
             s = pair_seed(args.seed, short, k)
-            for mode in MODES:
+            for mode in modes:
                 fp = fingerprint(
                     path,
                     args.genome,
@@ -444,6 +463,7 @@ def check(args: argparse.Namespace) -> None:
         raise ExperimentError(f"--limit must be > 0 s, got {args.limit}")
     if args.workers is not None and args.workers < 1:
         raise ExperimentError(f"--workers must be >= 1, got {args.workers}")
+    modes_of(args)
     p = params_mod.load(args.params)
     genome_mod.read(args.genome, p)
 
@@ -452,6 +472,12 @@ def main(args: argparse.Namespace) -> int:
     """The ``zenstage experiment`` entry (arguments from tools/cli.py)."""
     out = Path(args.out)
     args.genome = args.genome or str(GENOME)
+    if getattr(args, "suite", None):
+        try:
+            args.worlds = suite.world_files(args.suite)
+        except UserError as e:
+            print(f"zenstage experiment: {e}", file=sys.stderr)
+            return EXIT_USER_ERROR
     if args.platform is None:
         names = {Path(w).stem for w in args.worlds}
         args.platform = "epuck" if names and names <= set(PLATFORM_OF_WORLD) else "pioneer"
@@ -509,16 +535,26 @@ def main(args: argparse.Namespace) -> int:
     wall = time.perf_counter() - t0
     records = read_done(runs_path)  # the report covers every run in OUT, this command's and others'
     files = {r["world"]: world_path(r["world_file"]) for r in records}
-    written = report.write_report(records, files, out)
+    on_suite = bool(getattr(args, "suite", None))
+    written = (suite.write_report if on_suite else report.write_report)(records, files, out)
     written.append(analyze.write(records, out / DIAGNOSTICS_FILE))
-    for name in dict.fromkeys(j.world for j in jobs):
-        s = stats.world_summary(records, name)
+    modes = modes_of(args)
+    if on_suite:  # per family, pooled over its worlds, paired by pair seed
+        summed = suite.summaries(records)
+    else:
+        summed = {n: stats.world_summary(records, n) for n in dict.fromkeys(j.world for j in jobs)}
+    for name, s in summed.items():
         parts = [
             f"{m} t {s[m]['t']:.0f} s c {s[m]['c']:.1f} phi {s[m]['phi']:.0f} "
             f"G{s[m]['G']:.0f} B{s[m]['B']:.0f} F{s[m]['F']:.0f}"
-            for m in MODES
+            for m in modes
         ]
-        print(f"experiment: {name}: " + " | ".join(parts) + f" | p(t) {s['p']['t']:.3g}")
+        others = [m for m in modes if m != stats.IDIOTYPIC] if stats.IDIOTYPIC in modes else []
+        if others == [stats.RL]:
+            parts.append(f"p(t) {s['p']['t']:.3g}")
+        else:
+            parts += [f"p(t) vs {m} {s['tests'][m]['p']['t']:.3g}" for m in others]
+        print(f"experiment: {name}: " + " | ".join(parts))
     print(
         f"experiment: {len(todo)} runs in {wall:.1f} s on {executor.workers} workers; wrote "
         + ", ".join(str(p) for p in [runs_path, *written])

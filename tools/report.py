@@ -4,6 +4,8 @@
 ``write_boxplots`` shows t and phi per world and mode (``boxplots.png``) and ``write_trails``
 draws an idiotypic and an rl run's path on each world (``trails-<world>.png``, as the paper's
 Fig. 3). The numbers come from ``stats``; run records are the dicts of ``results/runs.jsonl``.
+Records of the baselines (``single``, ``random``) add their columns, boxes and trail panels
+beside the paper's two modes; without them every output is the two modes' alone.
 """
 
 from __future__ import annotations
@@ -24,10 +26,19 @@ from ..server import world as world_mod  # noqa: E402
 from . import render, stats  # noqa: E402
 
 #: How the modes are named in tables and figures (the paper says "nonidiotypic" for rl).
-MODE_LABELS = {"idiotypic": "idiotypic", "rl": "non-idiotypic (rl)"}
+MODE_LABELS = {
+    stats.IDIOTYPIC: "idiotypic",
+    stats.RL: "non-idiotypic (rl)",
+    stats.SINGLE: "fittest set alone (single)",
+    stats.RANDOM: "random set (random)",
+}
 #: Table 2's column-group headings per mode.
-MODE_HEADS = {"idiotypic": "idio.", "rl": "non-idio."}
-MODE_COLORS = {"idiotypic": "tab:blue", "rl": "tab:orange"}
+MODE_HEADS = {stats.IDIOTYPIC: "idio.", stats.RL: "non-idio.", stats.SINGLE: "single",
+              stats.RANDOM: "random"}  # fmt: skip
+MODE_COLORS = {stats.IDIOTYPIC: "tab:blue", stats.RL: "tab:orange", stats.SINGLE: "tab:green",
+               stats.RANDOM: "tab:red"}  # fmt: skip
+#: The modes every table and figure shows (the paper's), whether or not they have runs.
+PAPER_MODES = (stats.IDIOTYPIC, stats.RL)
 #: Table 2's per-mode columns: record key, markdown heading, number format.
 MODE_COLUMNS = (
     ("t", "t̄ (s)", "{:.1f}"),
@@ -57,6 +68,7 @@ CSV_FIELDS = (
     "sig_t_pct",
     "sig_c_pct",
     "sig_phi_pct",
+    "compared",
 )
 FIGURE_DPI = 120
 #: Width of one trail panel, inches.
@@ -75,33 +87,54 @@ def worlds_of(records: Iterable[Mapping]) -> list[str]:
     return sorted(names, key=lambda w: (w not in stats.PAPER_TABLE2, w))
 
 
+def modes_of(records: Iterable[Mapping]) -> list[str]:
+    """The modes to show: the paper's two, then the baselines that have runs, in MODES' order."""
+    have = {r["mode"] for r in records}
+    return [m for m in stats.MODES if m in PAPER_MODES or m in have]
+
+
 def _fmt(x: float | None, spec: str) -> str:
     return "–" if x is None or (isinstance(x, float) and math.isnan(x)) else spec.format(x)
 
 
+def _sig_ours(p: float) -> str:
+    """'99.97* (p=0.0003)': our level 100 (1 - p), * if significant at 99%; 'n/a' for nan."""
+    if math.isnan(p):
+        return "n/a"
+    star = "*" if stats.significant(p) else ""
+    return f"{stats.confidence(p):.2f}{star} (p={p:.2g})"
+
+
 def _sig_cell(p: float, paper: float | None) -> str:
     """'99.97* (p=0.0003) / 100': our level 100 (1 - p), * if significant at 99%, the paper's."""
-    if math.isnan(p):
-        ours = "n/a"
-    else:
-        star = "*" if stats.significant(p) else ""
-        ours = f"{stats.confidence(p):.2f}{star} (p={p:.2g})"
-    return f"{ours} / {_fmt(paper, '{:g}')}"
+    return f"{_sig_ours(p)} / {_fmt(paper, '{:g}')}"
 
 
 def write_table(records: Sequence[Mapping], out_dir: str | Path) -> tuple[Path, Path]:
     """Write ``table2.md`` and ``table2.csv`` in out_dir; returns their paths.
 
     The markdown has the paper's layout, one row per world, each cell "ours / paper's"; worlds
-    the paper did not run (e.g. "training") get "–" for the paper. The csv has one row per
-    world x mode x source ("ours", "paper") with numeric columns (empty where unknown).
+    the paper did not run (e.g. "training") get "–" for the paper. The baselines with runs
+    (``single``, ``random``) add their own significance columns (idiotypic against each) and
+    mode columns, ours only (the paper has no such runs). The csv has one row per world x mode
+    x source ("ours", "paper"; the baselines "ours" only) with numeric columns (empty where
+    unknown); a row's p and sig. columns are the test of idiotypic against its mode (the
+    idiotypic row's: against rl), named in ``compared``.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     summaries = {w: stats.world_summary(records, w) for w in worlds_of(records)}
+    modes = modes_of(records)
+    extras = [m for m in modes if m not in PAPER_MODES]
+    compared = [stats.RL, *extras]
 
-    head = ["World", "n (idio/rl)"] + [f"sig. {k.replace('phi', 'φ')}" for k in TESTED]
-    for m in stats.MODES:
+    def sig_head(k: str, m: str) -> str:
+        name = f"sig. {k.replace('phi', 'φ')}"
+        return f"{name} vs {m}" if extras else name
+
+    n_head = "/".join(["idio", "rl", *extras])
+    head = ["World", f"n ({n_head})"] + [sig_head(k, m) for m in compared for k in TESTED]
+    for m in modes:
         head += [f"{MODE_HEADS[m]} {h}" for _, h, _ in MODE_COLUMNS]
     head.append("σ_i (s)")
     lines = [
@@ -115,23 +148,30 @@ def write_table(records: Sequence[Mapping], out_dir: str | Path) -> tuple[Path, 
         paper = stats.PAPER_TABLE2.get(w)
         psig = paper["significance"] if paper else {}
         n_paper = stats.PAPER_RUNS_PER_MODE if paper else None
-        n_cell = f"{s['idiotypic']['n']}/{s['rl']['n']} / " + (
-            f"{n_paper}/{n_paper}" if paper else "–"
-        )
+        n_ours = "/".join(str(s[m]["n"]) for m in modes)
+        n_theirs = f"{n_paper}/{n_paper}" if paper else "–"
+        n_cell = f"{n_ours} / {n_theirs}" + "/–" * (len(extras) if paper else 0)
         cells = [w.upper(), n_cell] + [_sig_cell(s["p"][k], psig.get(k)) for k in TESTED]
-        for m in stats.MODES:
-            pm = paper[m] if paper else {}
-            cells += [
-                f"{_fmt(s[m][k], spec)} / {_fmt(pm.get(k), '{:g}')}" for k, _, spec in MODE_COLUMNS
-            ]
+        cells += [_sig_ours(s["tests"][m]["p"][k]) for m in extras for k in TESTED]
+        for m in modes:
+            if m in PAPER_MODES:
+                pm = paper[m] if paper else {}
+                cells += [
+                    f"{_fmt(s[m][k], spec)} / {_fmt(pm.get(k), '{:g}')}"
+                    for k, _, spec in MODE_COLUMNS
+                ]
+            else:
+                cells += [_fmt(s[m][k], spec) for k, _, spec in MODE_COLUMNS]
         cells.append(f"{s['sigma']:.1f}")
         lines.append("| " + " | ".join(cells) + " |")
-        for m in stats.MODES:
-            pm = paper[m] if paper else {}
-            rows.append(
-                _csv_row(w, m, "ours", s[m], s, {k: stats.confidence(s["p"][k]) for k in TESTED})
-            )
-            rows.append(_paper_csv_row(w, m, pm, psig, n_paper))
+        for m in modes:
+            against = stats.RL if m == stats.IDIOTYPIC else m
+            test = s["tests"][against]
+            sig = {k: stats.confidence(test["p"][k]) for k in TESTED}
+            rows.append(_csv_row(w, m, "ours", s[m], s, test["p"], sig, against))
+            if m in PAPER_MODES:
+                pm = paper[m] if paper else {}
+                rows.append(_paper_csv_row(w, m, pm, psig, n_paper))
     lines += [
         "",
         "Each cell: ours / the paper's (– where the paper has no such world); idio. with "
@@ -149,6 +189,17 @@ def write_table(records: Sequence[Mapping], out_dir: str | Path) -> tuple[Path, 
         "variance).",
         "",
     ]
+    if extras:
+        lines[-1:] = [
+            "",
+            "Baselines (zenstage's, not the paper's, so their cells are ours only): single, the "
+            "fittest set of eq. (1) alone for the whole run; random, a random set each control "
+            "cycle; both reinforced as rl, without concentrations. sig. … vs single / random: "
+            "idiotypic against that baseline, tested as against rl. σ_i and the bars of G and B "
+            "are the paper's two modes' (idiotypic and rl), so the baselines move none of "
+            "their figures.",
+            "",
+        ]
     md_path, csv_path = out / "table2.md", out / "table2.csv"
     md_path.write_text("\n".join(lines))
     with open(csv_path, "w", newline="") as f:
@@ -162,7 +213,16 @@ def _num(x: float | None) -> float | str:
     return "" if x is None or (isinstance(x, float) and math.isnan(x)) else x
 
 
-def _csv_row(world: str, mode: str, source: str, m: Mapping, s: Mapping, sig: Mapping) -> dict:
+def _csv_row(
+    world: str,
+    mode: str,
+    source: str,
+    m: Mapping,
+    s: Mapping,
+    p: Mapping,
+    sig: Mapping,
+    against: str,
+) -> dict:
     return {
         "world": world,
         "mode": mode,
@@ -176,8 +236,9 @@ def _csv_row(world: str, mode: str, source: str, m: Mapping, s: Mapping, sig: Ma
         "fail_pct": _num(m["F"]),
         "sigma_s_per_collision": _num(s["sigma"]),
         "paired": int(s["paired"]),
-        **{f"p_{k}": _num(s["p"][k]) for k in TESTED},
+        **{f"p_{k}": _num(p[k]) for k in TESTED},
         **{f"sig_{k}_pct": _num(sig[k]) for k in TESTED},
+        "compared": f"{stats.IDIOTYPIC} vs {against}",
     }
 
 
@@ -195,6 +256,7 @@ def _paper_csv_row(world: str, mode: str, pm: Mapping, psig: Mapping, n: int | N
             fail_pct=pm["F"],
             paired=int(world in stats.PAIRED_WORLDS),
             **{f"sig_{k}_pct": psig[k] for k in TESTED},
+            compared=f"{stats.IDIOTYPIC} vs {stats.RL}",
         )
     return row
 
@@ -207,7 +269,10 @@ def _by_mode(rs: Sequence[Mapping], values: np.ndarray) -> dict[str, np.ndarray]
 def write_boxplots(records: Sequence[Mapping], path: str | Path) -> Path:
     """Write box plots of t (top row) and phi (bottom row) per world (column) and mode."""
     worlds = worlds_of(records)
-    fig, axes = plt.subplots(2, len(worlds), figsize=(3.2 * len(worlds) + 0.8, 7.0), squeeze=False)
+    width = 1.6 * len(modes_of(records))  # 3.2 in a world for the paper's two modes
+    fig, axes = plt.subplots(
+        2, len(worlds), figsize=(width * len(worlds) + 0.8, 7.0), squeeze=False
+    )
     jitter = np.random.default_rng(0)  # fixed: the same records give the same picture
     for col, w in enumerate(worlds):
         rs = [r for r in records if r["world"] == w]
@@ -264,15 +329,18 @@ def write_boxplots(records: Sequence[Mapping], path: str | Path) -> Path:
 
 
 def trail_pair(rs: Sequence[Mapping]) -> dict[str, Mapping | None]:
-    """The runs Fig. 3 draws for one world: idiotypic and rl of the lowest run index both
-    modes have (in paired worlds, the same layout); without one, each mode's lowest run."""
-    by_mode: dict[str, dict[int, Mapping]] = {m: {} for m in stats.MODES}
+    """The runs Fig. 3 draws for one world, per mode of ``modes_of`` (idiotypic and rl, and
+    the baselines with runs): the lowest run index every such mode has (in paired worlds, the
+    same layout); without one, each mode's lowest run (None for a mode without runs)."""
+    modes = modes_of(rs)
+    by_mode: dict[str, dict[int, Mapping]] = {m: {} for m in modes}
     for r in rs:
         by_mode.setdefault(r["mode"], {}).setdefault(int(r["run"]), r)
-    common = sorted(by_mode["idiotypic"].keys() & by_mode["rl"].keys())
+    ran = [by_mode[m].keys() for m in modes if by_mode[m]]
+    common = sorted(set.intersection(*map(set, ran))) if len(ran) == len(modes) else []
     if common:
-        return {m: by_mode[m][common[0]] for m in stats.MODES}
-    return {m: by_mode[m][min(by_mode[m])] if by_mode[m] else None for m in stats.MODES}
+        return {m: by_mode[m][common[0]] for m in modes}
+    return {m: by_mode[m][min(by_mode[m])] if by_mode[m] else None for m in modes}
 
 
 def _draw_run(ax, world_file: str, mode: str, r: Mapping | None) -> None:
@@ -307,9 +375,10 @@ def write_trails(
     records: Sequence[Mapping], world_files: Mapping[str, str], out_dir: str | Path
 ) -> list[Path]:
     """Write ``trails-<world>.png`` per world: an idiotypic run's path (left) and an rl run's
-    (right) on the world loaded with that run's seed, as the paper's Fig. 3.
+    (right) on the world loaded with that run's seed, as the paper's Fig. 3; the baselines with
+    runs in that world add a row of panels below (single, random).
 
-    The pair is ``trail_pair``'s: the lowest run index both modes have. The robot is drawn at
+    The runs are ``trail_pair``'s: the lowest run index every mode has. The robot is drawn at
     the run's last pose when the path has a yaw column. Worlds missing from world_files (a
     world name -> world file map) are skipped.
     """
@@ -322,15 +391,25 @@ def write_trails(
         pair = trail_pair([r for r in records if r["world"] == w])
         x0, y0, x1, y1 = world_mod.load(world_files[w]).bounds()
         aspect = (y1 - y0) / (x1 - x0) if x1 > x0 else 1.0
+        n_rows = -(-len(pair) // 2)
         fig, axes = plt.subplots(
-            1,
+            n_rows,
             2,
-            figsize=(2 * TRAIL_PANEL_IN, max(2.5, TRAIL_PANEL_IN * aspect) + 0.8),
+            figsize=(2 * TRAIL_PANEL_IN, n_rows * (max(2.5, TRAIL_PANEL_IN * aspect) + 0.8)),
             layout="constrained",
+            squeeze=False,
         )
-        for ax, m in zip(axes, stats.MODES, strict=True):
+        panels = list(axes.flat)
+        for ax, m in zip(panels, pair, strict=False):
             _draw_run(ax, world_files[w], m, pair[m])
-        fig.suptitle(f"{w.upper()}: trails of an idiotypic (left) and a non-idiotypic (right) run")
+        for ax in panels[len(pair) :]:
+            ax.set_axis_off()
+        if len(pair) == 2:
+            fig.suptitle(
+                f"{w.upper()}: trails of an idiotypic (left) and a non-idiotypic (right) run"
+            )
+        else:
+            fig.suptitle(f"{w.upper()}: trails of a run of each mode")
         p = out / f"trails-{w}.png"
         fig.savefig(p, dpi=FIGURE_DPI)
         plt.close(fig)

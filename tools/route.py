@@ -24,26 +24,35 @@ FREE_CLEARANCE_M = 0.0
 class Route:
     """Geodesic distance to the goal over a world's free space."""
 
-    def __init__(self, world: World) -> None:
+    def __init__(self, world: World, clearance: float = FREE_CLEARANCE_M) -> None:
+        """``clearance``: a cell is free when the clearance grid gives more than this (m); above
+        0 the route keeps that far from every static edge (a corridor for a robot's body)."""
         ph = world.physics
         if ph.grid is None or not world.goals:
             raise ValueError(f"{world.name}: a route needs static obstacles and a goal zone")
         self.cell = float(ph.grid_cell)
         self.origin = np.asarray(ph.grid_origin, dtype=float)
-        free = ph.grid > FREE_CLEARANCE_M
+        free = ph.grid > clearance
         h, w = free.shape
-        ys, xs = np.mgrid[0:h, 0:w]
-        centres = np.column_stack(
-            [
-                self.origin[0] + (xs.ravel() + 0.5) * self.cell,
-                self.origin[1] + (ys.ravel() + 0.5) * self.cell,
-            ]
-        )
-        goal = np.zeros(h * w, dtype=bool)
+        in_goal = np.zeros((h, w), dtype=bool)
         for _, polys in world.goals:
-            for poly in polys:
-                goal |= geometry.points_in_polygon(centres, poly)
-        goal &= free.ravel()
+            for poly in polys:  # test only the cells whose centres lie in the zone's bounding box
+                lo = np.floor((poly.min(axis=0) - self.origin) / self.cell - 0.5).astype(int)
+                hi = np.ceil((poly.max(axis=0) - self.origin) / self.cell - 0.5).astype(int)
+                j0, i0 = np.maximum(lo, 0)
+                j1, i1 = np.minimum(hi + 1, (w, h))
+                if j0 >= j1 or i0 >= i1:
+                    continue
+                ys, xs = np.mgrid[i0:i1, j0:j1]
+                centres = np.column_stack(
+                    [
+                        self.origin[0] + (xs.ravel() + 0.5) * self.cell,
+                        self.origin[1] + (ys.ravel() + 0.5) * self.cell,
+                    ]
+                )
+                inside = geometry.points_in_polygon(centres, poly).reshape(i1 - i0, j1 - j0)
+                in_goal[i0:i1, j0:j1] |= inside
+        goal = in_goal.ravel() & free.ravel()
         if not goal.any():
             raise ValueError(f"{world.name}: no free cell inside the goal zone")
         idx = np.arange(h * w).reshape(h, w)

@@ -85,7 +85,7 @@ def bench_evolve(steps: int = 0) -> dict:
 
 
 def bench_experiment(steps: int = 0) -> dict:
-    """The full default experiment (S1-S3, 30 runs a mode) into a scratch directory."""
+    """The paper's experiment (S1-S3, 30 idiotypic and 30 rl runs) into a scratch directory."""
     from . import experiment
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -98,6 +98,7 @@ def bench_experiment(steps: int = 0) -> dict:
             seed=0,
             limit=None,
             params=None,
+            modes=["idiotypic", "rl"],  # the paper's two (the baselines double the time)
             workers=None,
             scheduler=None,
         )

@@ -3,7 +3,11 @@
 Per world i: task time t (s) and collisions c of every run, the score of eq. (4)
 phi = (t + sigma_i c) / 2 with sigma_i = mean t / mean c over all runs of the world, good and
 bad runs, fails, and two-tailed t-tests of idiotypic against reinforcement-learning-only runs
-(paired where the worlds are re-laid out per pair, S3), significant at 99%.
+(paired where the worlds are re-laid out per pair, S3), significant at 99%. zenstage's two
+baselines (``single``: the fittest set alone; ``random``: a random set each cycle) are
+summed up the same way, with sigma and the good/bad bar of the paper's two modes (so adding
+them moves none of the paper's figures), and idiotypic is tested against each of them as
+against rl.
 
 Pure functions over numpy arrays and run records (dicts, one per line of ``runs.jsonl``); no
 plotting and no printing here.
@@ -31,8 +35,15 @@ from collections.abc import Iterable, Mapping, Sequence
 import numpy as np
 import scipy.stats
 
-#: The two controller modes of the experiment: with idiotypic effects and reinforcement only.
-MODES = ("idiotypic", "rl")
+# MODES, the controller modes of the experiment: with idiotypic effects and reinforcement only
+# [paper], then the baselines single and random [zenstage's].
+from ..client.stl.network import IDIOTYPIC, MODES, RANDOM, RL, SINGLE
+
+#: The paper's two modes: sigma and the good/bad bar are theirs; the baselines are measured
+#: against them.
+PAPER_MODES = (IDIOTYPIC, RL)
+#: The modes idiotypic runs are tested against, the paper's first.
+COMPARED = (RL, SINGLE, RANDOM)
 #: Worlds whose idiotypic run k and rl run k share a layout and seed, so tests pair them [paper].
 PAIRED_WORLDS = frozenset({"s3"})
 #: Significance level of the paper's comparisons [paper].
@@ -97,24 +108,30 @@ def bad_count(n: int) -> int:
     return -(-n * BAD_PERCENT // 100)
 
 
-def classify(phi_all: Iterable[float], rule: str = "count") -> tuple[np.ndarray, np.ndarray]:
+def classify(
+    phi_all: Iterable[float], rule: str = "count", reference: Iterable[bool] | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Good and bad masks over one world's runs (both modes together).
+
+    ``reference`` (a mask; default all runs) says which runs set the mean and the cut: the
+    paper's two modes, so the baselines are judged by the same bar without moving it.
 
     Good: phi below (better than) the world's mean phi. Bad, ``rule="count"`` [chosen]: phi at or
     above the k-th highest phi, k = ceil(10% of n), so ties at the cut are all bad. Bad,
     ``rule="range"``: phi >= max - 10% (max - min); no run is bad when every phi is equal.
     """
     p = _array(phi_all)
-    n = p.size
+    ref = p if reference is None else p[np.asarray(reference, dtype=bool)]
+    n = ref.size
     if n == 0:
-        return np.zeros(0, bool), np.zeros(0, bool)
-    good = p < p.mean()
+        return np.zeros(p.size, bool), np.zeros(p.size, bool)
+    good = p < ref.mean()
     if rule == "count":
-        cut = np.sort(p)[n - bad_count(n)]
+        cut = np.sort(ref)[n - bad_count(n)]
         bad = p >= cut
     elif rule == "range":
-        lo, hi = float(p.min()), float(p.max())
-        bad = p >= hi - BAD_PERCENT / 100 * (hi - lo) if hi > lo else np.zeros(n, bool)
+        lo, hi = float(ref.min()), float(ref.max())
+        bad = p >= hi - BAD_PERCENT / 100 * (hi - lo) if hi > lo else np.zeros(p.size, bool)
     else:
         raise ValueError(f"unknown bad-run rule {rule!r}; use one of {BAD_RULES}")
     return good, bad
@@ -167,8 +184,10 @@ def confidence(p: float) -> float:
     return 100.0 * (1.0 - p)
 
 
-def _pairs(rs: Sequence[Mapping], world: str) -> list[tuple[int, int]]:
-    """Indices (idiotypic, rl) into ``rs`` of the runs sharing a run index, in run order."""
+def _pairs(
+    rs: Sequence[Mapping], world: str, a: str = IDIOTYPIC, b: str = RL
+) -> list[tuple[int, int]]:
+    """Indices (mode a, mode b) into ``rs`` of the runs sharing a run index, in run order."""
     by_mode: dict[str, dict[int, int]] = {m: {} for m in MODES}
     for i, r in enumerate(rs):
         runs = by_mode[r["mode"]]
@@ -176,8 +195,8 @@ def _pairs(rs: Sequence[Mapping], world: str) -> list[tuple[int, int]]:
             raise ValueError(f"world {world}: two {r['mode']} records with run {r['run']}")
         runs[int(r["run"])] = i
     out = []
-    for k in sorted(by_mode["idiotypic"].keys() & by_mode["rl"].keys()):
-        i, j = by_mode["idiotypic"][k], by_mode["rl"][k]
+    for k in sorted(by_mode[a].keys() & by_mode[b].keys()):
+        i, j = by_mode[a][k], by_mode[b][k]
         if rs[i].get("seed") != rs[j].get("seed"):
             raise ValueError(
                 f"world {world} run {k}: paired runs have seeds {rs[i].get('seed')} and "
@@ -196,11 +215,15 @@ def world_summary(
     """Table 2's numbers for one world from its run records.
 
     Returns {"world", "n", "sigma", "paired", "n_pairs", "idiotypic": {...}, "rl": {...},
-    "p": {"t", "c", "phi"}, "t_stat": {"t", "c", "phi"}}; per mode "n" and the means "t" (s),
-    "c", "phi" (s) and "G", "B", "F" in percent of that mode's runs. sigma, good and bad are
-    over all the world's runs. ``paired`` defaults to world in PAIRED_WORLDS; a paired test uses
-    the run indices present in both modes ("n_pairs" of them) and raises ValueError if a pair's
-    seeds differ. A mode with no runs gets n = 0 and nan means.
+    "single": {...}, "random": {...}, "p": {"t", "c", "phi"}, "t_stat": {"t", "c", "phi"},
+    "tests": {mode: {"n_pairs", "p", "t_stat"}}}; per mode "n" and the means "t" (s), "c",
+    "phi" (s) and "G", "B", "F" in percent of that mode's runs. sigma, the mean phi (good)
+    and the worst-10% cut (bad) come from the idiotypic and rl runs (PAPER_MODES; all runs if
+    there are none), so the baselines are judged by the paper's bar without moving it.
+    "tests" holds idiotypic against each mode of COMPARED; "p", "t_stat" and "n_pairs" are
+    those against rl (the paper's). ``paired`` defaults to world in PAIRED_WORLDS; a paired
+    test uses the run indices present in both modes ("n_pairs" of them) and raises ValueError
+    if a pair's seeds differ. A mode with no runs gets n = 0 and nan means (and nan tests).
     """
     rs = [r for r in records if r["world"] == world]
     if not rs:
@@ -213,9 +236,14 @@ def world_summary(
     t = np.array([float(r["t"]) for r in rs])
     c = np.array([float(r["c"]) for r in rs])
     mode = np.array([r["mode"] for r in rs])
-    s = sigma(t, c)
+    # sigma and the good/bad bar come from the paper's two modes (all runs if it has none), so
+    # adding the baselines leaves the paper's columns as they were
+    ref = np.isin(mode, PAPER_MODES)
+    if not ref.any():
+        ref = np.ones(len(rs), bool)
+    s = sigma(t[ref], c[ref])
     ph = phi(t, c, s)
-    good, bad = classify(ph, bad_rule)
+    good, bad = classify(ph, bad_rule, ref)
     fail = failed(r["outcome"] for r in rs)
     values = {"t": t, "c": c, "phi": ph}
     out: dict = {"world": world, "n": len(rs), "sigma": s, "paired": paired}
@@ -233,16 +261,23 @@ def world_summary(
             "B": 100 * mean(bad),
             "F": 100 * mean(fail),
         }
-    if paired:
-        pairs = _pairs(rs, world)
-        ia = np.array([i for i, _ in pairs], dtype=int)
-        ib = np.array([j for _, j in pairs], dtype=int)
-        out["n_pairs"] = len(pairs)
-        tests = {k: ttest(v[ia], v[ib], paired=True) for k, v in values.items()}
-    else:
-        out["n_pairs"] = None
-        a, b = mode == "idiotypic", mode == "rl"
-        tests = {k: ttest(v[a], v[b], paired=False) for k, v in values.items()}
-    out["t_stat"] = {k: ts for k, (ts, _) in tests.items()}
-    out["p"] = {k: p for k, (_, p) in tests.items()}
+    out["tests"] = {}
+    for other in COMPARED:
+        if paired:
+            pairs = _pairs(rs, world, IDIOTYPIC, other)
+            ia = np.array([i for i, _ in pairs], dtype=int)
+            ib = np.array([j for _, j in pairs], dtype=int)
+            n_pairs: int | None = len(pairs)
+            tests = {k: ttest(v[ia], v[ib], paired=True) for k, v in values.items()}
+        else:
+            n_pairs = None
+            a, b = mode == IDIOTYPIC, mode == other
+            tests = {k: ttest(v[a], v[b], paired=False) for k, v in values.items()}
+        out["tests"][other] = {
+            "n_pairs": n_pairs,
+            "t_stat": {k: ts for k, (ts, _) in tests.items()},
+            "p": {k: p for k, (_, p) in tests.items()},
+        }
+    vs_rl = out["tests"][RL]
+    out["n_pairs"], out["t_stat"], out["p"] = vs_rl["n_pairs"], vs_rl["t_stat"], vs_rl["p"]
     return out

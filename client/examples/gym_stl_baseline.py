@@ -1,11 +1,12 @@
 """The paper's STL controller as a baseline policy through the Gymnasium environment.
 
     python -m zenstage.client.examples.gym_stl_baseline [--world worlds/s1.world] [--seed 1]
+        [--mode idiotypic|rl|single|random]
 
-The idiotypic network drives the robot, but every control cycle goes through
-``env.step(action)``: the platform module's wheel speeds become the environment's normalised
-(v, omega) action, and the observations, rewards and episode end are the environment's. Compare
-its return with an RL agent's on the same seeds (see ``gym_ppo.py``).
+The idiotypic network (or ``--mode``'s selection) drives the robot, but every control cycle
+goes through ``env.step(action)``: the platform module's wheel speeds become the environment's
+normalised (v, omega) action, and the observations, rewards and episode end are the
+environment's. Compare its return with an RL agent's on the same seeds (see ``gym_ppo.py``).
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import numpy as np
 from zenstage.client.platforms.pioneer import PioneerRobot, wheel_speeds_to_velocity
 from zenstage.client.stl import loop
 from zenstage.client.stl import params as params_mod
+from zenstage.client.stl.network import IDIOTYPIC, MODES
 from zenstage.tools import gymenv
 from zenstage.tools.common import GENOME
 
@@ -48,7 +50,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--world", default="worlds/s1.world")
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--mode", default="idiotypic")
+    ap.add_argument("--mode", default=IDIOTYPIC, choices=MODES)
     a = ap.parse_args()
     env = gymenv.NavigateEnv(a.world, "r0")
     env.reset(seed=a.seed)

@@ -15,6 +15,7 @@ sensor comparison block 7 needs and the episode's result); ``client/platforms/ep
     7       Score previous behaviour        reinforcement.reward() (+ robot.ObstacleChange())
     8       Update P *                      Network.reinforce()
     9       Select behaviour *              Network.match(), .choose() / .select_rl()
+                                            (baselines: .fittest / .select_random())
     10      Update antibody concentrations *  Network.update_concentrations()
     11      Execute behaviour               behaviours.wheel_speeds() -> robot.Execute(L, R)
         UNTIL the episode ends (goal or time out) or max_cycles
@@ -35,7 +36,7 @@ from . import antigens, behaviours, reinforcement
 from . import genome as genome_mod
 from .antigens import OBSTACLE_RIGHT
 from .genome import Behaviour
-from .network import IDIOTYPIC, MODES, Network
+from .network import IDIOTYPIC, MODES, RANDOM, SINGLE, Network
 from .params import Params
 from .sensing import BlobInfo, Sensors
 
@@ -162,9 +163,11 @@ def run(
     ``after_reinforce(net, i, j, reward, rng)``, if given, runs after each block 8 with the
     antibody i and antigen j just scored: the LTL phase replaces poor behaviours there.
     ``trace(cycle)``, if given, sees each executed :class:`Cycle` (poses for trails,
-    diagnostics; without the JSON of ``log``). ``time_cpu`` measures the controller's own
-    thread CPU time per cycle (``Outcome.controller_cpu_s``, 0 without it), at the cost of two
-    clock reads a cycle.
+    diagnostics; without the JSON of ``log``). ``mode`` picks block 9's rule (``network.MODES``:
+    the idiotypic network, RL only, or the baselines ``single`` and ``random``; only the
+    idiotypic network runs block 10). ``time_cpu`` measures the controller's own thread CPU
+    time per cycle (``Outcome.controller_cpu_s``, 0 without it), at the cost of two clock
+    reads a cycle.
     """
     if mode not in MODES:
         raise ValueError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
@@ -179,7 +182,7 @@ def run(
     wheel_speeds = behaviours.wheel_speeds
     antigen = antigens.antigen
     clock = time.thread_time
-    idiotypic = mode == IDIOTYPIC
+    idiotypic, single, randomly = mode == IDIOTYPIC, mode == SINGLE, mode == RANDOM
     # what one cycle leaves for the next one's block 7: sensors, blob, antigen, antibody, wheels
     prev: tuple[Sensors, BlobInfo, int, int, tuple[float, float]] | None = None
     cycles = switches = 0
@@ -218,6 +221,10 @@ def run(
             adjusted = net.match(j, rng).adjusted  # 9: S' from S, the winner's idiotope, c
             net.update_concentrations(adjusted)  # 10
             i = net.choose(adjusted, j, rng, current)  # (9, the spec's step 5: argmax S' c)
+        elif single:
+            i = net.fittest  # 9: the fittest set, never another
+        elif randomly:
+            i = net.select_random(j, rng)  # 9: a uniformly random eligible set
         else:
             i = net.select_rl(j, rng, current)  # 9: argmax P
         if prev is not None and i != prev[3]:

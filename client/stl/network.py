@@ -24,6 +24,17 @@ zenstage's reconstruction; constants k1, k2, b, k3, c_min in defaults.toml):
 3. S'_i = S_i + (c_w / n) (k1 st_i - k2 su_i);
 4. c_i <- max(c_min, c_i + b (S'_i - mean S') c_i - k3 c_i), rescaled so that sum c = n;
 5. the executed antibody is argmax_i S'_i c_i (with the new concentrations).
+
+Two baselines say what the network adds (issue 23; zenstage's, not the paper's). Both keep
+block 8 (reinforcement scores the executed behaviour and updates P as in RL only) and leave the
+concentrations at 1.0:
+
+- ``single``: the fittest set alone, never switching: the set with the highest mu_i of eq. (1)
+  (the lowest t + rho c of its header, t as :func:`eq1_times` reads it; ties: the lowest
+  index) runs for every antigen (:attr:`Network.fittest`);
+- ``random``: for antigen j one of the antibodies that may run (:meth:`Network.eligible`, the
+  same ``[selection] min_score`` gate as RL only; all n sets by default) drawn uniformly by the
+  robot's seeded generator each cycle (:meth:`Network.select_random`).
 """
 
 from __future__ import annotations
@@ -39,7 +50,11 @@ from .params import Idiotypic, Params
 
 RL = "rl"
 IDIOTYPIC = "idiotypic"
-MODES = (IDIOTYPIC, RL)
+#: the fittest set alone for the whole run (a baseline)
+SINGLE = "single"
+#: a uniformly random eligible set each cycle (a baseline)
+RANDOM = "random"
+MODES = (IDIOTYPIC, RL, SINGLE, RANDOM)
 
 
 def relative_fitness(
@@ -116,11 +131,13 @@ class Network:
 
     def __init__(self, genome: Genome, params: Params) -> None:
         self.n = genome.n
-        mu = relative_fitness(
-            eq1_times([s.task_time for s in genome.sets], params),
-            [s.collisions for s in genome.sets],
-            params.fitness.rho,
-        )
+        times = eq1_times([s.task_time for s in genome.sets], params)
+        collisions = [s.collisions for s in genome.sets]
+        rho = params.fitness.rho
+        mu = relative_fitness(times, collisions, rho)
+        #: the set with the highest mu (lowest t + rho c; ties: the lowest index), ``single``'s
+        cost = [t + rho * c for t, c in zip(times, collisions, strict=True)]
+        self.fittest: int = min(range(self.n), key=cost.__getitem__)
         scores = np.array([[b.score for b in s.behaviours] for s in genome.sets], dtype=float)
         P = scores * mu[:, None]
         idio = idiotope(P)
@@ -195,6 +212,11 @@ class Network:
         """RL only: the eligible antibody with the highest P for antigen j."""
         cur = current if self.keep else -1
         return argmax([row[j] for row in self.P], rng, self.tie, self.eligible(j), cur)
+
+    def select_random(self, j: int, rng: np.random.Generator) -> int:
+        """The ``random`` baseline: one eligible antibody for antigen j, uniformly from ``rng``."""
+        allowed = self.eligible(j)
+        return allowed[int(rng.integers(len(allowed)))]
 
     def match(self, j: int, rng: np.random.Generator | None = None) -> Match:
         """Steps 1-3 for antigen j: S, the round-1 winner w (among the eligible antibodies),

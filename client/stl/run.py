@@ -1,6 +1,6 @@
 """``zenstage run stl``: the STL controller against a server, from the command line or Python.
 
-    zenstage run stl --genome FILE --platform pioneer|epuck [--mode idiotypic|rl]
+    zenstage run stl --genome FILE --platform pioneer|epuck [--mode idiotypic|rl|single|random]
                      [--robot NAME] [--connect ENDPOINT] [--seed N] [--params FILE] [--log FILE]
 
 runs until the episode ends (or ``--steps`` cycles) and prints one line: outcome, task time,
@@ -56,7 +56,8 @@ def _parser() -> argparse.ArgumentParser:
         "--mode",
         default=IDIOTYPIC,
         choices=MODES,
-        help=f"idiotypic network or reinforcement learning only (default: {IDIOTYPIC})",
+        help="idiotypic network, reinforcement learning only, or a baseline: the fittest set "
+        f"alone (single) or a random set each cycle (random) (default: {IDIOTYPIC})",
     )
     p.add_argument(
         "--params", help="a TOML file overriding client/stl/defaults.toml (none: the defaults)"
