@@ -70,11 +70,12 @@ def test_a_small_calibration_runs_every_candidate_and_says_what_it_chose(small_c
     out, r, _ = small_calibration
     assert r.returncode == 0, r.stderr
     recs = [json.loads(ln) for ln in (out / "runs.jsonl").read_text().splitlines()]
-    # the e-puck's reference (2 modes), each of the genome's sets alone (RL), and
-    # 5 sensing candidates x 2 worlds x 2 modes (no set reaches the goal in 15 s: none is
-    # competent, so none runs alone on the Pioneer under the chosen constants)
+    # the e-puck's reference (2 modes) and each of the genome's sets alone (RL) in each e-puck
+    # world, and 5 sensing candidates x 3 Pioneer worlds x 2 modes (no set reaches the goal in
+    # 15 s: none is competent, so none runs alone on the Pioneer under the chosen constants)
     n_sets = genome_mod.read(calibrate.GENOME).n
-    assert len(recs) == 2 + n_sets + len(calibrate.SENSING) * 2 * 2
+    ne, nw = len(calibrate.EPUCK_WORLDS), len(calibrate.WORLDS)
+    assert len(recs) == ne * (2 + n_sets) + len(calibrate.SENSING) * nw * 2
     assert {(r["step"], r["candidate"]) for r in recs} == {
         ("reference", "epuck"),
         *(("sets-alone", f"set-{k}") for k in range(n_sets)),
@@ -98,8 +99,9 @@ def test_the_same_calibration_again_runs_nothing(small_calibration):
     assert r.returncode == 0, r.stderr
     assert "calibrate: 0 runs" in r.stdout
     n_sets = genome_mod.read(calibrate.GENOME).n
+    ne, nw = len(calibrate.EPUCK_WORLDS), len(calibrate.WORLDS)
     assert len((out / "runs.jsonl").read_text().splitlines()) == (
-        2 + n_sets + len(calibrate.SENSING) * 4
+        ne * (2 + n_sets) + len(calibrate.SENSING) * nw * 2
     )
 
 
@@ -114,7 +116,8 @@ def test_a_changed_genome_in_the_same_file_runs_again(tmp_path):
     genome.write_text(calibrate.GENOME.read_text())
     first = calibrate.Calibration(args, tmp_path, Executor())
     first.reference(str(genome))
-    assert first.ran == 2
+    n = 2 * len(calibrate.EPUCK_WORLDS)  # both modes in each e-puck world
+    assert first.ran == n
     again = calibrate.Calibration(args, tmp_path, Executor())
     again.reference(str(genome))
     assert again.ran == 0  # the same content: kept
@@ -122,7 +125,7 @@ def test_a_changed_genome_in_the_same_file_runs_again(tmp_path):
     genome_mod.write(genome, g.sets, "evolved again")  # other bytes in the same file
     changed = calibrate.Calibration(args, tmp_path, Executor())
     recs = changed.reference(str(genome))
-    assert changed.ran == 2 and len(recs) == 2
+    assert changed.ran == n and len(recs) == n
     assert len({r["genome_sha"] for r in recs}) == 1 and recs[0]["version"]
 
 

@@ -409,9 +409,11 @@ def test_shipped_genome_finishes_the_training_world_in_20_of_20_idiotypic_runs()
 
 def test_the_shipped_genome_is_done_by_its_documented_command():
     # genomes/README.md: the fingerprint in the genome's header must match what its command
-    # makes under today's defaults, or the command would evolve it again
+    # makes under today's defaults, or the command would evolve it again. The shipped genome
+    # was evolved in the room chain and its mirror (before the open room joined the defaults)
     r = run_cli(
         "evolve", "--seed", "1", "--size", "20",
+        "--world", "worlds/training.world", "worlds/training-mirror.world",
         "--out", str(ROOT / "genomes" / "epuck-evolved.txt"), timeout=120,
     )  # fmt: skip
     assert r.returncode == 0, r.stderr
