@@ -75,6 +75,19 @@ def mirrored(text: str, width: float = TRAINING_WIDTH_M) -> str:
     return head + _transform(_body(text), flip)
 
 
+def _without_comments(body: str) -> list[str]:
+    """``body``'s lines with comments dropped (section rules kept), no run of blank lines."""
+    lines: list[str] = []
+    for line in body.splitlines():
+        if line.startswith("# ----"):
+            lines.append(line)
+            continue
+        line = re.sub(r"\s*#.*", "", line).rstrip()
+        if line or (lines and lines[-1]):
+            lines.append(line)
+    return lines
+
+
 def scaled(text: str, k: float = PIONEER_SCALE) -> str:
     """training.world at k times its size with a P3-DX for the e-puck (comments dropped)."""
 
@@ -83,14 +96,7 @@ def scaled(text: str, k: float = PIONEER_SCALE) -> str:
             return [v[0] * k, v[1] * k, v[2] * k, v[3]]
         return [x * k for x in v]
 
-    lines: list[str] = []
-    for line in _transform(_body(text), grow).replace("epuck( ", "p3dx( ").splitlines():
-        if line.startswith("# ----"):
-            lines.append(line)
-            continue
-        line = re.sub(r"\s*#.*", "", line).rstrip()
-        if line or (lines and lines[-1]):
-            lines.append(line)
+    lines = _without_comments(_transform(_body(text), grow).replace("epuck( ", "p3dx( "))
     head = f"""# training-pioneer.world - calibration world: training.world at the Pioneer's scale.
 #
 # Every length of the e-puck's training world times k = {k:g} (the P3-DX's body length over the
@@ -142,14 +148,7 @@ def scaled_open(text: str, k: float = PIONEER_SCALE) -> str:
 
     clearance = float(re.search(r"^place_clearance ([0-9.]+)", text, re.M).group(1))
     body = _OPEN_TUPLE.sub(grow, text[text.index(OPEN_MARK) :]).replace("epuck( ", "p3dx( ")
-    lines: list[str] = []
-    for line in body.splitlines():
-        if line.startswith("# ----"):
-            lines.append(line)
-            continue
-        line = re.sub(r"\s*#.*", "", line).rstrip()
-        if line or (lines and lines[-1]):
-            lines.append(line)
+    lines = _without_comments(body)
     head = f"""# open-pioneer.world - calibration arena: training-open.world at the Pioneer's scale.
 #
 # Every length of the e-puck's open room times k = {k:g} (the P3-DX's body length over the
