@@ -11,7 +11,6 @@ runs the same protocol against a World in this process).
 
 from __future__ import annotations
 
-import threading
 import time
 import uuid
 from dataclasses import dataclass
@@ -19,6 +18,7 @@ from typing import Any
 
 from . import wire
 from .constants import PLAYER_DATAMODE_PULL, PLAYER_DATAMODE_PUSH
+from .inbox import Inbox
 from .transport import PlayerError, Transport
 
 #: Chosen defaults (seconds): how long to look for a server, a request's answer, a step's data.
@@ -71,9 +71,9 @@ class PlayerClient:
         self.sync = sync
         self._request_timeout = REQUEST_TIMEOUT
         self._read_timeout = read_timeout
-        self._cond = threading.Condition()
-        self._incoming: dict[tuple[str, int], dict] = {}
-        self._clock_in: dict | None = None
+        self._inbox = Inbox()
+        self._cond = self._inbox.cond
+        self._incoming = self._inbox.devices
         self._clock: dict = {"tick": -1, "step": 0, "time": 0.0, "done": False, "episode": {}}
         self._proxies: list[Any] = []
         self._pending: dict[str, bytes] = {}
@@ -89,7 +89,7 @@ class PlayerClient:
         #: a transport that queues what arrives (Zenoh's) is read by Read in its own thread
         self._pump = getattr(transport, "pump", None)
         self.host, self.port = host, port
-        transport.open(self.client_id, self._deliver)
+        transport.open(self.client_id, self._inbox.deliver)
         info = wire.unpack(
             self._raw_request(wire.sim_request_key(transport.prefix, wire.SIM_DEVICES), {})
         )
@@ -113,6 +113,7 @@ class PlayerClient:
                 f'unknown robot "{robot}" (known: {", ".join(self.robots) or "none"})',
             )
         self.robot = robot
+        self._inbox.robot = robot
         self._devices = [DeviceInfo(robot, i, int(n), m) for i, n, m in robots[robot]]
         transport.subscribe(robot, sync)
         snap = wire.unpack(
@@ -129,58 +130,14 @@ class PlayerClient:
     def prefix(self) -> str:
         return self.transport.prefix
 
+    @property
+    def _clock_in(self) -> dict | None:
+        """The newest clock received (``Read`` adopts it)."""
+        return self._inbox.clock
+
     def _deliver(self, key: str, payload: bytes) -> None:
         """Called by the transport for every data and clock message."""
-        try:
-            msg = wire.unpack(payload, key)
-        except wire.WireError:
-            with self._cond:  # e.g. the transport waking a Read whose server went away
-                self._cond.notify_all()
-            return
-        k = wire.parse_key(key)
-        if k.kind == wire.K_BUNDLE:
-            self._deliver_bundle(msg)
-            return
-        with self._cond:
-            if k.kind == wire.K_CLOCK:
-                if self._clock_in is None or msg.get("tick", -1) >= self._clock_in.get("tick", -1):
-                    self._clock_in = msg
-            elif (
-                k.kind == wire.K_DEVICE
-                and k.leaf == "data"
-                and k.robot == getattr(self, "robot", None)
-            ):
-                try:
-                    d = wire.parse_device_key(key)
-                except wire.WireError:
-                    return
-                self._store((d.interface, d.index), msg)
-            else:
-                return
-            self._cond.notify_all()
-
-    def _deliver_bundle(self, msg: dict) -> None:
-        """A robot's whole step in one message: every device's data and the clock."""
-        try:
-            decoded = [((str(i), int(n)), m) for i, n, m in msg.get("devices", [])]
-            if not all(isinstance(m, dict) for _, m in decoded):
-                return
-            clock = dict(msg["clock"], v=wire.SCHEMA_VERSION)
-        except (KeyError, TypeError, ValueError):
-            return
-        with self._cond:
-            for dev, m in decoded:
-                self._store(dev, m)
-            if self._clock_in is None or clock.get("tick", -1) >= self._clock_in.get("tick", -1):
-                self._clock_in = clock
-            self._cond.notify_all()
-
-    def _store(self, dev: tuple[str, int], msg: dict) -> None:
-        """Keep a device's newest data: a resync answer arriving late must not replace a newer
-        step (the caller holds the lock)."""
-        old = self._incoming.get(dev)
-        if old is None or msg.get("tick", -1) >= old.get("tick", -1):
-            self._incoming[dev] = msg
+        self._inbox.deliver(key, payload)
 
     def _raw_request(self, key: str, msg: dict) -> bytes:
         try:
@@ -233,14 +190,7 @@ class PlayerClient:
             self._cond.acquire()
 
     def _ready_for(self, target: int) -> bool:
-        c = self._clock_in
-        if c is None or c.get("tick", -1) < target:
-            return False
-        for p in self._proxies:
-            m = self._incoming.get((p.interface, p.index))
-            if m is None or m.get("tick", -1) < target:
-                return False
-        return True
+        return self._inbox.ready_for(target, self._proxies)
 
     # -- libplayerc++ API --------------------------------------------------------------------
     def Read(self) -> None:

@@ -1,7 +1,7 @@
 """What a PlayerClient needs from the wire (``Transport``), and libplayerc++'s ``PlayerError``.
 
 Two transports implement :class:`Transport`: ``proxies/zenoh_transport.py`` (the default) and
-``server/inprocess.py`` (a World in the same process). Both import this module and
+``server/service/inprocess.py`` (a World in the same process). Both import this module and
 ``proxies/wire.py`` only, so neither depends on the client, and the client on neither.
 """
 

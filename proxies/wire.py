@@ -34,7 +34,7 @@ DEFAULT_PORT = 7447
 DEFAULT_HOST = "127.0.0.1"
 
 #: An interface name in a key: a lowercase word (which interfaces a server serves is its
-#: registry's business, ``server/interfaces``; a key for one it lacks is "no such device").
+#: registry's business, ``server/service/interfaces``; a key for one it lacks is "no such device").
 INTERFACE_NAME = re.compile(r"[a-z][a-z0-9_]*\Z")
 
 # request names

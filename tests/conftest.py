@@ -55,7 +55,7 @@ def _compiled_kernels_cached():
     """Compile numba's kernels once, in this process, before any test: a fresh clone has no
     cache, and servers and workers started side by side would each compile them (about 20 s
     of CPU apiece). With the cache on disk this takes about a second."""
-    from zenstage.server import world as world_mod
+    from zenstage.server.sim import world as world_mod
 
     for path in (WORLDS / "s1.world", WORLDS / "training.world", STAGE_WORLDS / "simple.world"):
         w = world_mod.load(str(path))

@@ -1,9 +1,9 @@
 """Stage's bumper through the kind registry: the world, the device server, BumperProxy.
 
-The bumper is the worked example of adding a kind: ``server/models/bumper.py``,
-``server/interfaces/bumper.py``, ``proxies/bumper.py`` and one line in each table. These tests
-drive a robot into a wall and read its bumpers in-process and over Zenoh, and show that a kind
-registered in the tables alone is found by both the world and the device server.
+The bumper is the worked example of adding a kind: ``server/sim/models/bumper.py``,
+``server/service/interfaces/bumper.py``, ``proxies/bumper.py`` and one line in each table. These
+tests drive a robot into a wall and read its bumpers in-process and over Zenoh, and show that a
+kind registered in the tables alone is found by both the world and the device server.
 """
 
 from __future__ import annotations
@@ -14,12 +14,13 @@ import pytest
 from conftest import BOT_DEFINE
 from serverfix import server_fixture  # noqa: F401  (the "server" fixture)
 from zenstage.proxies import BumperProxy, PlayerClient, PlayerError, Position2dProxy, wire
-from zenstage.server import devices, interfaces, kinds
-from zenstage.server import world as world_mod
-from zenstage.server.inprocess import InProcessTransport
-from zenstage.server.interfaces import bumper as bumper_iface
-from zenstage.server.models.bumper import BumperArray, BumperModel, load_bumper
-from zenstage.server.worldfile import WorldFileError
+from zenstage.server.service import devices, interfaces
+from zenstage.server.service.inprocess import InProcessTransport
+from zenstage.server.service.interfaces import bumper as bumper_iface
+from zenstage.server.sim import kinds
+from zenstage.server.sim import world as world_mod
+from zenstage.server.sim.models.bumper import BumperArray, BumperModel, load_bumper
+from zenstage.server.sim.worldfile import WorldFileError
 
 #: A bot (front face at x = +0.18 about its pose) with two front bumpers 2 cm ahead of it,
 #: each a 0.2 m segment across the heading: left y 0..0.2, right y -0.2..0; and one at the back.

@@ -6,10 +6,11 @@ import json
 
 import pytest
 from conftest import WORLDS, run_cli
+from zenstage.client.ltl.route import Route
 from zenstage.client.stl import genome as genome_mod
-from zenstage.server import world as world_mod
-from zenstage.tools import calibrate, worldgen
-from zenstage.tools.route import Route
+from zenstage.server.sim import world as world_mod
+from zenstage.tools.experiment import calibrate
+from zenstage.tools.worldgen import derived as worldgen
 
 
 def test_derived_worlds_are_what_worldgen_makes():
@@ -24,6 +25,7 @@ def test_derived_worlds_are_what_worldgen_makes():
     assert np.array_equal(png < 128, worldgen.cave_mask()), "cave.png: run --make-worlds"
 
 
+@pytest.mark.slow
 def test_the_cave_benchmark_is_100_laser_pioneers_on_free_floor():
     w = world_mod.load(str(worldgen.CAVE), 0)
     assert len(w.positions) == 100
@@ -66,6 +68,7 @@ def small_calibration(tmp_path_factory):
     return out, r, args
 
 
+@pytest.mark.slow
 def test_a_small_calibration_runs_every_candidate_and_says_what_it_chose(small_calibration):
     out, r, _ = small_calibration
     assert r.returncode == 0, r.stderr
@@ -93,6 +96,7 @@ def test_a_small_calibration_runs_every_candidate_and_says_what_it_chose(small_c
     assert "competent set alone on the Pioneer" in md and "(none)" in md
 
 
+@pytest.mark.slow
 def test_the_same_calibration_again_runs_nothing(small_calibration):
     out, _, args = small_calibration
     r = run_cli(*args, "--workers", "1", timeout=120)
@@ -109,7 +113,7 @@ def test_a_changed_genome_in_the_same_file_runs_again(tmp_path):
     # a genome evolved again into the same file must not reuse the old genome's records
     import argparse
 
-    from zenstage.tools.executors import Executor
+    from zenstage.tools.jobs.executors import Executor
 
     args = argparse.Namespace(runs=1, seed=1000, limit=5.0)
     genome = tmp_path / "g.txt"
@@ -133,7 +137,7 @@ def test_a_competent_set_runs_alone_on_the_pioneer_under_the_chosen_constants(tm
     import argparse
     import dataclasses
 
-    from zenstage.tools.executors import Executor
+    from zenstage.tools.jobs.executors import Executor
 
     args = argparse.Namespace(runs=1, seed=1000, limit=5.0)
     cal = calibrate.Calibration(args, tmp_path, Executor())
@@ -157,6 +161,7 @@ def test_a_competent_set_runs_alone_on_the_pioneer_under_the_chosen_constants(tm
     assert len({r["params_sha"] for r in recs}) == 1
 
 
+@pytest.mark.slow
 def test_analyze_prints_the_diagnostics_per_world_and_mode(small_calibration):
     out, _, _ = small_calibration
     r = run_cli("analyze", str(out / "runs.jsonl"))
@@ -166,6 +171,7 @@ def test_analyze_prints_the_diagnostics_per_world_and_mode(small_calibration):
     assert "switches/min" in r.stdout and "obst R" in r.stdout
 
 
+@pytest.mark.slow
 def test_analyze_bad_input_is_one_line(tmp_path):
     r = run_cli("analyze", str(tmp_path / "none.jsonl"))
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "no such file" in r.stderr
@@ -176,6 +182,7 @@ def test_analyze_bad_input_is_one_line(tmp_path):
     assert "Traceback" not in r.stderr
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "args, message",
     [

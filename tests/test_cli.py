@@ -27,6 +27,7 @@ COMMANDS = ("render", "sim", "serve", "run", "demo", "evolve", "experiment", "an
             "calibrate", "record", "replay", "view", "bench")  # fmt: skip
 
 
+@pytest.mark.slow
 def test_the_readmes_sequence_serve_then_two_controllers(server):
     srv = server(S1, "--quit-time", "20")
     first = run_cli("run", WANDER, "--connect", srv.endpoint, "--seed", "3", timeout=120)
@@ -38,6 +39,7 @@ def test_the_readmes_sequence_serve_then_two_controllers(server):
     assert srv.proc.alive()
 
 
+@pytest.mark.slow
 def test_a_ported_player_controller_sets_data_mode_and_replace_rule(server):
     srv = server(S1)
     c = PlayerClient(connect=srv.endpoint, timeout=10.0)
@@ -69,6 +71,7 @@ def test_a_ported_player_controller_sets_data_mode_and_replace_rule(server):
         holder.close()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("command", COMMANDS)
 def test_every_command_has_help_with_defaults(command):
     r = run_cli(command, "--help")
@@ -90,6 +93,7 @@ def test_run_stl_help_lists_the_stl_options():
         assert opt in r.stdout
 
 
+@pytest.mark.slow
 def test_sim_calls_a_robot_at_speed_zero_still():
     r = run_cli("sim", S1, "--steps", "3")
     assert r.returncode == 0
@@ -97,6 +101,7 @@ def test_sim_calls_a_robot_at_speed_zero_still():
     assert "still" in line and "moving" not in line
 
 
+@pytest.mark.slow
 def test_sim_shows_progress_on_request_and_not_in_a_pipe():
     r = run_cli("sim", S1, "--steps", "2000", "--speed", "0.3", "0.2", "--progress")
     assert r.returncode == 0, r.stderr
@@ -148,6 +153,7 @@ BAD = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("args", BAD, ids=[" ".join(a)[:60] for a in BAD])
 def test_bad_input_is_one_line_and_exit_2(args, tmp_path):
     r = run_cli(*args, timeout=120, cwd=tmp_path)
@@ -157,6 +163,7 @@ def test_bad_input_is_one_line_and_exit_2(args, tmp_path):
     assert "Traceback" not in r.stderr and ".rs:" not in r.stderr and "robot=" not in r.stderr
 
 
+@pytest.mark.slow
 def test_a_server_with_two_robots_asks_for_robot_in_cli_words(server):
     srv = server(str(WORLDS / "duo.world"))
     for cmd in (("run", WANDER), ("run", "stl", "--genome", str(ROOT / "genomes" /

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 from conftest import STAGE_WORLDS
-from zenstage.server import colors
+from zenstage.server.sim import colors
 
 
 def stage_table() -> list[tuple[str, tuple[int, int, int]]]:

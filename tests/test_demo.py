@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import pytest
 from conftest import run_cli
+
+pytestmark = pytest.mark.slow  # each runs the demo end to end (a server and a whole run)
 
 
 def test_demo_runs_server_and_stl_pioneer_and_writes_picture(tmp_path):
@@ -23,8 +26,6 @@ def test_demo_with_a_missing_genome_is_one_line(tmp_path):
 
 
 def test_demo_records_the_world_and_the_mind(tmp_path):
-    import pytest
-
     pytest.importorskip("rerun")
     from collections import Counter
 

@@ -14,12 +14,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import ROOT, WORLDS, ZENSTAGE, run_cli
+from zenstage.client.ltl import checkpoint, evaluation, evolve, ga
+from zenstage.client.ltl.route import Route
 from zenstage.client.stl import genome as genome_mod
 from zenstage.client.stl import params as params_mod
 from zenstage.client.stl.genome import Behaviour
-from zenstage.server import world as world_mod
-from zenstage.tools import checkpoint, common, evaluation, evolve, ga
-from zenstage.tools.route import Route
+from zenstage.server.sim import world as world_mod
+from zenstage.tools import common
 
 TRAINING = str(WORLDS / "training.world")
 OPEN = str(WORLDS / "training-open.world")
@@ -195,6 +196,7 @@ def _evolve(out: Path, params: str, *extra: str, timeout: float = 240):
     return run_cli("evolve", *SMALL, "--params", params, "--out", str(out), *extra, timeout=timeout)
 
 
+@pytest.mark.slow
 def test_small_evolution_writes_a_genome_and_is_repeatable_from_its_seed(tmp_path, short_params):
     one = tmp_path / "one.txt"
     two = tmp_path / "two.txt"
@@ -215,6 +217,7 @@ def test_small_evolution_writes_a_genome_and_is_repeatable_from_its_seed(tmp_pat
     assert "evolve: population 0: best t" in r1.stdout
 
 
+@pytest.mark.slow
 def test_interrupted_evolution_resumes_to_the_same_file(tmp_path, short_params):
     whole = tmp_path / "whole.txt"
     assert _evolve(whole, short_params, "--workers", "1").returncode == 0
@@ -240,6 +243,7 @@ def test_interrupted_evolution_resumes_to_the_same_file(tmp_path, short_params):
     assert strip(cut) == strip(whole)
 
 
+@pytest.mark.slow
 def test_a_finished_evolution_is_done_unless_forced(tmp_path, short_params):
     out = tmp_path / "g.txt"
     assert _evolve(out, short_params, "--workers", "1").returncode == 0
@@ -266,20 +270,31 @@ def test_a_finished_evolution_is_done_unless_forced(tmp_path, short_params):
     assert out.read_text() == first
 
 
+def _evaluations_shown(bar: str) -> bool:
+    """Whether tqdm's bar text (``... | N/TOTAL [...``, redrawn after each ``\\r``, which a
+    text stream reads as a new line) has shown an evaluation done."""
+    counts = [
+        seg.split("|")[2].split("/")[0].strip() for seg in bar.splitlines() if seg.count("|") >= 2
+    ]
+    return any(c.isdigit() and int(c) > 0 for c in counts)
+
+
+@pytest.mark.slow
 def test_ctrl_c_before_the_first_generation_is_one_line(tmp_path, short_params):
     out = tmp_path / "g.txt"
-    cmd = [*ZENSTAGE, "evolve", *SMALL, "--params", short_params, "--out", str(out)]
+    # a first generation of 24 evaluations (--size 12, a second or more each): once the bar shows
+    # one done, the evolution is running (past start-up and the bar's) and its first
+    # checkpoint is many evaluations away, however loaded the machine
+    cmd = [*ZENSTAGE, "evolve", *SMALL, "--size", "12", "--params", short_params]
+    cmd += ["--out", str(out)]
     proc = subprocess.Popen(
         [*cmd, "--workers", "2"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True
     )
-    # past start-up (the progress bar is up), before the first generation's checkpoint; a
-    # loaded machine imports slowly, so wait for the bar rather than a fixed time
-    watchdog = threading.Timer(120, proc.kill)
+    watchdog = threading.Timer(300, proc.kill)
     watchdog.start()
     seen = ""
-    while "eval" not in seen and proc.poll() is None:
+    while not _evaluations_shown(seen) and proc.poll() is None:
         seen += proc.stderr.read(1)
-    time.sleep(0.5)  # the bar's own start-up (tqdm starts its monitor thread after printing)
     assert not (tmp_path / "g.txt.checkpoint").exists()
     os.kill(proc.pid, signal.SIGINT)
     # the rest through the same text stream: what it has buffered past ``seen`` is not lost
@@ -295,6 +310,7 @@ def test_ctrl_c_before_the_first_generation_is_one_line(tmp_path, short_params):
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_a_checkpoint_of_another_evolution_is_refused_in_one_line(tmp_path, short_params):
     out = tmp_path / "g.txt"
     ckpt = tmp_path / "g.txt.checkpoint"
@@ -307,6 +323,7 @@ def test_a_checkpoint_of_another_evolution_is_refused_in_one_line(tmp_path, shor
     assert "seed 99 (now 3)" in r.stderr
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "args, message",
     [
@@ -322,12 +339,14 @@ def test_bad_options_are_one_line(tmp_path, args, message):
     assert message in r.stderr and "Traceback" not in r.stderr
 
 
+@pytest.mark.slow
 def test_a_malformed_world_is_one_line_naming_the_file(tmp_path, write_world):
     bad = write_world('include "missing.inc"\n', "bad.world")
     r = run_cli("evolve", "--world", bad, "--out", str(tmp_path / "x.txt"), timeout=60)
     assert r.returncode == 2 and "bad.world:1" in r.stderr and "Traceback" not in r.stderr
 
 
+@pytest.mark.slow
 def test_dask_cluster_gives_the_same_genome(tmp_path, short_params):
     distributed = pytest.importorskip("distributed")
     local = tmp_path / "local.txt"
@@ -343,6 +362,7 @@ def test_dask_cluster_gives_the_same_genome(tmp_path, short_params):
     assert strip(out) == strip(local)
 
 
+@pytest.mark.slow
 def test_unreachable_scheduler_is_one_line(tmp_path, short_params):
     pytest.importorskip("distributed")
     r = _evolve(tmp_path / "x.txt", short_params, "--scheduler", "tcp://127.0.0.1:9", timeout=90)
@@ -386,7 +406,7 @@ def test_network_replace_updates_p_and_the_idiotope_links():
 def _training_runs(genome: Path, seeds: range, mode: str = "idiotypic") -> list:
     from zenstage.client.stl import run as stl_run
     from zenstage.proxies import PlayerClient
-    from zenstage.server.inprocess import InProcessTransport
+    from zenstage.server.service.inprocess import InProcessTransport
 
     w = world_mod.load(TRAINING, 0)
     outs = []
@@ -400,6 +420,7 @@ def _training_runs(genome: Path, seeds: range, mode: str = "idiotypic") -> list:
     return outs
 
 
+@pytest.mark.slow
 def test_shipped_genome_finishes_the_training_world_in_20_of_20_idiotypic_runs():
     outs = _training_runs(SHIPPED, range(1, 21))
     goals = [o for o in outs if o.status == "goal"]
@@ -407,6 +428,7 @@ def test_shipped_genome_finishes_the_training_world_in_20_of_20_idiotypic_runs()
     assert len(goals) >= 20, f"{len(goals)}/20 reached the goal (times {times})"
 
 
+@pytest.mark.slow
 def test_the_shipped_genome_is_done_by_its_documented_command():
     # genomes/README.md: the fingerprint in the genome's header must match what its command
     # makes under today's defaults, or the command would evolve it again. The shipped genome

@@ -6,7 +6,7 @@ import os
 import signal
 
 import pytest
-from zenstage.tools.executors import Executor
+from zenstage.tools.jobs.executors import Executor
 
 
 def _presses(n: int):

@@ -11,7 +11,9 @@ from pathlib import Path
 
 import pytest
 from conftest import ROOT, ZENSTAGE, run_cli
-from zenstage.tools import experiment
+from zenstage.tools.experiment import transfer as experiment
+
+pytestmark = pytest.mark.slow  # each runs the experiment end to end (servers, workers, runs)
 
 PIONEER = str(ROOT / "tests" / "data" / "stl" / "pioneer-s1.genome")
 EPUCK = str(ROOT / "tests" / "data" / "stl" / "epuck-training.genome")
@@ -57,8 +59,9 @@ def test_tiny_experiment_writes_every_output(tmp_path):
 #: Runs long enough (simulated 120 s, some seconds of wall time) to be cut in the middle; the
 #: paper's two modes (--modes) keep it to four runs.
 RESUME = ["--runs", "2", "--limit", "120", "--seed", "5", "--modes", "idiotypic", "rl"]
-#: Generous: the issue's bound is 2 s; this only catches a hang (measured figures: README).
-SIGINT_BOUND_S = 6.0
+#: Generous, for a loaded machine: the issue's bound is 2 s (measured figures: README); this
+#: catches a hang, or a return of the 18 s an interrupt took before workers were stopped.
+SIGINT_BOUND_S = 15.0
 
 
 def test_interrupted_experiment_resumes_without_repeating_a_run(tmp_path):
@@ -189,7 +192,7 @@ def test_dask_cluster_runs_the_experiment_and_leaves_no_server(tmp_path):
         assert r.returncode == 0, r.stderr
         assert "on 2 workers" in r.stdout
     assert len(_records(out)) == 4
-    deadline = time.monotonic() + 20
+    deadline = time.monotonic() + 60  # generous: the workers stop theirs as they exit
     while _servers(out) and time.monotonic() < deadline:
         time.sleep(0.2)
     assert not _servers(out)

@@ -1,10 +1,11 @@
 """Generated test worlds (``zenstage worldgen``) and the experiment on a suite of them.
 
-Real files, real world loads: a generated maze and arena load, reach their goal (tools/route.py)
-and repeat byte for byte from their seed; a maze's markers face the robot that comes to their
-door and hide from the room after it; the bundled suite (worlds/suite/) is what its commands
-make; the suite experiment pairs seeds across modes; bad input is one line, exit 2. The seeds
-used here are not the suite's: nothing but the byte comparison and loading touches the suite.
+Real files, real world loads: a generated maze and arena load, reach their goal
+(client/ltl/route.py) and repeat byte for byte from their seed; a maze's markers face the robot
+that comes to their door and hide from the room after it; the bundled suite (worlds/suite/) is
+what its commands make; the suite experiment pairs seeds across modes; bad input is one line,
+exit 2. The seeds used here are not the suite's: nothing but the byte comparison and loading
+touches the suite.
 """
 
 from __future__ import annotations
@@ -19,9 +20,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import ROOT, WORLDS, run_cli
-from zenstage.server import world as world_mod
-from zenstage.tools import experiment, families, stats, suite
-from zenstage.tools.route import Route
+from zenstage.client.ltl.route import Route
+from zenstage.server.sim import world as world_mod
+from zenstage.tools.experiment import stats, suite
+from zenstage.tools.experiment import transfer as experiment
+from zenstage.tools.worldgen import families
 
 SUITE = WORLDS / "suite"
 #: The suite's commands as worlds/suite/README.md gives them: family, first seed, count.
@@ -64,6 +67,7 @@ def _check_common(path: Path, seed: int, family: str) -> world_mod.World:
     return w
 
 
+@pytest.mark.slow
 def test_a_generated_maze_loads_reaches_its_goal_and_repeats(made):
     w = _check_common(made["maze"], MAZE_SEED, "maze")
     text = made["maze"].read_text()
@@ -95,6 +99,7 @@ def _blocked(p: np.ndarray, q: np.ndarray, edges: np.ndarray) -> np.ndarray:
     return ((np.abs(den) > 1e-12) & (t > 1e-9) & (t < 1 - 1e-6) & (u >= 0) & (u <= 1)).any(1)
 
 
+@pytest.mark.slow
 def test_a_mazes_markers_face_their_door_and_hide_from_the_room_after(made):
     """worlds/README.md's marker rule, by 2-D rays from a 0.1 m grid of camera positions in
     every room (0.2 m from its walls) to points just off each face of each marker."""
@@ -135,6 +140,7 @@ def test_a_mazes_markers_face_their_door_and_hide_from_the_room_after(made):
     assert checked == len([x for x in w.models if re.fullmatch(r"m\d+", x.name)]) >= 2
 
 
+@pytest.mark.slow
 def test_a_generated_arena_loads_lays_out_reaches_its_goal_and_repeats(made):
     w = _check_common(made["arena"], ARENA_SEED, "arena")
     text = made["arena"].read_text()
@@ -155,6 +161,7 @@ def test_a_generated_arena_loads_lays_out_reaches_its_goal_and_repeats(made):
     assert len(poses) == 3  # each seed its own layout
 
 
+@pytest.mark.slow
 def test_the_bundled_suite_is_what_its_commands_make():
     """worlds/suite/ never drifts from the generator (this remakes all 20 worlds, ~15 s)."""
     readme = (SUITE / "README.md").read_text()
@@ -226,6 +233,7 @@ def test_the_suite_table_pools_a_family_and_pairs_by_pair_seed(tmp_path):
     assert text.index("**MAZE**") < text.index("| maze-00 |") < text.index("| maze-01 |")
 
 
+@pytest.mark.slow
 def test_a_tiny_suite_experiment_reports_per_family_and_world(made, tmp_path):
     """Two families of one world each (not the suite's), 2 pair seeds, 3 s runs."""
     folder = tmp_path / "mini"
@@ -269,6 +277,7 @@ BAD = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("args", BAD, ids=[" ".join(a[1:])[:50] for a in BAD])
 def test_bad_input_is_one_line_and_exit_2(args, tmp_path):
     r = run_cli(*args, cwd=tmp_path)

@@ -16,9 +16,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import ROOT, STAGE_WORLDS
-from zenstage.server import world as world_mod
-from zenstage.server.fastcast import CompiledCaster
-from zenstage.server.raycast import RayCaster, Rays
+from zenstage.server.casters.fastcast import CompiledCaster
+from zenstage.server.casters.raycast import RayCaster, Rays
+from zenstage.server.sim import world as world_mod
 
 WORLD_FILES = sorted((ROOT / "worlds").glob("*.world")) + sorted(
     (ROOT / "worlds" / "calibration").glob("*.world")
@@ -28,7 +28,7 @@ RAYS = 4000
 TRIALS = 3
 #: float32-level relative agreement of two distances computed in a different order
 REL = 2.0**-23
-#: the number of ray kinds (sonar, ir, laser, visibility) in ``server/raycast.py``
+#: the number of ray kinds (sonar, ir, laser, visibility) in ``server/casters/rays.py``
 KINDS = 4
 
 
@@ -40,9 +40,17 @@ def _canonical(hits: tuple[np.ndarray, np.ndarray, np.ndarray]):
     return ray[order], seg[order], t[order]
 
 
+#: the worlds the fast tier compares the casters in (the others are marked slow): a room maze,
+#: the e-puck's rooms, two robots, and Stage's own world
+FAST_WORLDS = {"s1.world", "training.world", "duo.world", "simple.world"}
+
+
 @pytest.mark.parametrize(
     "path",
-    [*WORLD_FILES, Path(STAGE_WORLDS) / "simple.world"],
+    [
+        pytest.param(p, marks=() if Path(p).name in FAST_WORLDS else pytest.mark.slow)
+        for p in [*WORLD_FILES, Path(STAGE_WORLDS) / "simple.world"]
+    ],
     ids=lambda p: Path(p).name,
 )
 def test_compiled_caster_equals_the_numpy_reference(path):

@@ -11,9 +11,9 @@ from serverfix import server_fixture  # noqa: F401
 
 gym = pytest.importorskip("gymnasium")
 pettingzoo = pytest.importorskip("pettingzoo")
-from zenstage.tools import gymenv  # noqa: E402
+from zenstage.client import gym as gymenv  # noqa: E402
 
-ENV = "zenstage.tools.gymenv:zenstage/Navigate-v0"
+ENV = "zenstage.client.gym:zenstage/Navigate-v0"
 S1 = str(WORLDS / "s1.world")
 
 
@@ -53,6 +53,7 @@ def _same(a, b) -> bool:
     )
 
 
+@pytest.mark.slow
 def test_same_seed_and_actions_give_the_same_observations_over_zenoh(server):
     srv = server(S1)
     here = gymenv.NavigateEnv(S1, "r0")
@@ -93,6 +94,7 @@ def test_bad_construction_is_one_line(tmp_path, write_world):
         gymenv.NavigateEnv(nogoal, "r0")
 
 
+@pytest.mark.slow
 def test_async_vector_env_with_two():
     envs = gym.vector.AsyncVectorEnv([lambda: gym.make(ENV, world=S1) for _ in range(2)])
     try:
@@ -105,6 +107,7 @@ def test_async_vector_env_with_two():
         envs.close()
 
 
+@pytest.mark.slow
 def test_pettingzoo_parallel_api_and_seed():
     from pettingzoo.test import parallel_api_test, parallel_seed_test
 

@@ -5,10 +5,13 @@ from __future__ import annotations
 import threading
 from pathlib import Path
 
+import pytest
 from conftest import WORLDS, run_cli
 from serverfix import free_port, server_fixture  # noqa: F401
 from zenstage.proxies import wire
-from zenstage.tools import recording
+from zenstage.tools.viewing import recording
+
+pytestmark = pytest.mark.slow  # a server, a run and a recording each
 
 S1 = str(WORLDS / "s1.world")
 
@@ -21,7 +24,7 @@ def _recorder(endpoint: str, out: Path) -> tuple[threading.Thread, threading.Eve
 
     t = threading.Thread(target=go, daemon=True)
     t.start()
-    assert ready.wait(10)
+    assert ready.wait(30)  # generous: it connects and asks for the scene first
     return t, stop, res
 
 
@@ -60,7 +63,8 @@ def test_a_recorded_run_replays_to_the_same_bytes(server, tmp_path):
     player.start()
     t2, stop2, _ = _recorder(ep, second)
     player.join(60)
-    stop2.set()
+    t2.join(30)  # it stops at the replayed episode's end, with all of it (stopping it sooner
+    stop2.set()  # could cut off the last samples in flight)
     t2.join(10)
     again = recording.read(second)
     assert [(k, n, p) for k, n, p in again] == [(k, n, p) for k, n, p in msgs]

@@ -23,7 +23,8 @@ def _make():
     return mod
 
 
-@pytest.mark.parametrize("caster", ["compiled", "numpy"])
+#: the numpy caster's run is the slower: the fast tier checks the compiled caster's alone
+@pytest.mark.parametrize("caster", ["compiled", pytest.param("numpy", marks=pytest.mark.slow)])
 def test_the_simulation_is_what_it_was(caster, monkeypatch):
     monkeypatch.setenv("ZENSTAGE_CASTER", caster)
     want = json.loads((HERE / "sim.json").read_text())

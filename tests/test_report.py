@@ -10,7 +10,7 @@ import matplotlib.image as mpimg
 import numpy as np
 import pytest
 from conftest import WORLDS
-from zenstage.tools import report, stats
+from zenstage.tools.experiment import report, stats
 
 RUNS = 8  # per world and mode (the paper has 30)
 MIN_PNG_BYTES = 10_000
@@ -131,6 +131,7 @@ def test_boxplots_png(records, tmp_path):
     assert img.shape[1] > img.shape[0] * 0.8  # two world columns, two rows
 
 
+@pytest.mark.slow
 def test_trails_one_png_per_world_with_a_file(records, world_files, tmp_path):
     recs = records + _records("training", paired=False, yaw=False)
     recs += _records("elsewhere", paired=False)  # no world file: skipped
@@ -155,6 +156,7 @@ def test_trail_pair_is_lowest_common_run_index():
     assert pair["idiotypic"]["run"] == 2 and pair["rl"] is None
 
 
+@pytest.mark.slow
 def test_write_report_from_jsonl(records, world_files, tmp_path):
     runs = tmp_path / "runs.jsonl"
     runs.write_text("".join(json.dumps(r) + "\n" for r in records) + "\n")

@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 import scipy.stats
 from conftest import WORLDS, run_cli
-from zenstage.tools import experiment, report, stats
+from zenstage.tools.experiment import report, stats
+from zenstage.tools.experiment import transfer as experiment
 
 MODES = ("idiotypic", "rl", "single", "random")
 RUNS = 6
@@ -149,6 +150,7 @@ def test_table2_with_two_modes_keeps_the_papers_layout(tmp_path):
     assert "n (idio/rl)" in header and "Baselines" not in text
 
 
+@pytest.mark.slow
 def test_boxplots_and_trails_show_every_mode(records, tmp_path):
     box = report.write_boxplots(records, tmp_path / "boxplots.png")
     img = mpimg.imread(box)
@@ -189,6 +191,7 @@ def test_experiment_runs_every_mode_by_default_and_modes_picks_a_subset():
     assert all(same[j.key] == j.fingerprint for j in sub)  # a subset resumes the full run
 
 
+@pytest.mark.slow
 def test_experiment_refuses_an_unknown_mode_in_one_line(tmp_path):
     r = run_cli("experiment", "--worlds", "s1", "--modes", "rl", "greedy", "--out", str(tmp_path))
     assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr

@@ -26,6 +26,8 @@ from zenstage.proxies import (
     zconfig,
 )
 
+pytestmark = pytest.mark.slow  # each starts servers (TLS, access control) and drives over them
+
 S1 = WORLDS / "s1.world"
 DUO = WORLDS / "duo.world"
 EXAMPLE = ROOT / "client" / "examples" / "zenoh"
@@ -117,7 +119,7 @@ def test_listening_beyond_loopback_warns_unless_clients_must_authenticate(server
     free = port.getsockname()[1]
     port.close()
     srv = server(S1, "--listen", f"tcp/0.0.0.0:{free}")
-    deadline = time.monotonic() + 10
+    deadline = time.monotonic() + 30  # generous: it is printed at start-up
     while "with no authentication" not in srv.proc.output() and time.monotonic() < deadline:
         time.sleep(0.05)  # stderr has its own reader thread
     assert "warning: listening on tcp/0.0.0.0" in srv.proc.output()

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 from conftest import STAGE_WORLDS
-from zenstage.server import raycast
-from zenstage.server import world as world_mod
+from zenstage.server.casters import raycast
+from zenstage.server.sim import world as world_mod
 
 RES = 0.02  # world resolution: the accuracy the issue asks for
 
@@ -250,7 +250,7 @@ def _segs(edges: np.ndarray, slot: int) -> raycast.Segments:
 def test_compiled_nearest_sample_reduction_equals_numpy():
     """The compiled sonar reduction picks what numpy's argmin picks (first least range, first
     NaN), with ties and misses, and the same intensities."""
-    from zenstage.server.models.ranger import _nearest_samples
+    from zenstage.server.sim.models.ranger import _nearest_samples
 
     rng = np.random.default_rng(7)
     for trial in range(300):
@@ -274,7 +274,7 @@ def test_compiled_nearest_sample_reduction_equals_numpy():
 
 def test_compiled_colour_runs_equal_numpy_runs():
     """The blobfinder's compiled scan splits a line where numpy's neighbour comparison does."""
-    from zenstage.server.models.blobfinder import _color_runs
+    from zenstage.server.sim.models.blobfinder import _color_runs
 
     rng = np.random.default_rng(11)
     rgb = np.array([0xFF0000, 0x00FF00, 0xFF0000, 0x0000FF], dtype=np.int64)

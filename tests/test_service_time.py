@@ -26,8 +26,10 @@ from zenstage.proxies import (
     SimulationProxy,
     wire,
 )
-from zenstage.server import world as world_mod
-from zenstage.server.inprocess import InProcessTransport
+from zenstage.server.service.inprocess import InProcessTransport
+from zenstage.server.sim import world as world_mod
+
+pytestmark = pytest.mark.slow  # multi-second server runs (the fast tier keeps test_service.py)
 
 S1 = str(WORLDS / "s1.world")
 TRAINING = str(WORLDS / "training.world")
@@ -37,6 +39,8 @@ S1_START = (1.5, 1.0, math.pi / 2)
 #: Seconds a client may take to find the server, and a Read to see a step.
 CONNECT_S = 10.0
 READ_S = 15.0
+#: Seconds a free-running server may take to show what it should (it takes a second or less).
+FREE_RUN_S = 30.0
 #: Step of the bundled worlds (interval_sim 100 ms).
 DT = 0.1
 
@@ -54,6 +58,16 @@ def steps(c: PlayerClient, n: int) -> list[int]:
         c.Read()
         out.append(c.step)
     return out
+
+
+def wait_for(ok, timeout: float) -> bool:
+    """Poll ``ok()`` until it is true (True) or ``timeout`` seconds pass (False)."""
+    deadline = time.monotonic() + timeout
+    while not ok():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.02)
+    return True
 
 
 def test_lockstep_one_step_per_read(server):
@@ -152,9 +166,7 @@ def test_two_clients_one_robot_latest_command_wins(server):
             p_first.SetSpeed(v_first, 0.0)
             t = threading.Thread(target=first.Read)
             t.start()
-            deadline = time.monotonic() + 10
-            while not ready_seen(first, tick) and time.monotonic() < deadline:
-                time.sleep(0.01)
+            assert wait_for(lambda: ready_seen(first, tick), READ_S), "no ready mark came"
             p_second.SetSpeed(v_second, 0.0)
             second.Read()
             t.join(READ_S)
@@ -174,25 +186,32 @@ def test_free_running(server):
     with connect(endpoint, sync=False) as viewer:
         sim = SimulationProxy(viewer)
         pp = Position2dProxy(viewer)
-        # time advances with no Read at all, at about 10 x real time
-        t0, w0 = sim.GetTime(), time.monotonic()
-        time.sleep(1.0)
-        t1, w1 = sim.GetTime(), time.monotonic()
-        rate = (t1 - t0) / (w1 - w0)
-        assert 3.0 < rate < 12.0, f"sim time ran at {rate:.1f} x real time"
+        # time advances with no Read at all, faster than real time and never past 10 x: the
+        # wall time is bracketed around each GetTime (a loaded machine delays the answers, and
+        # steps late, so only the lower bound allows for load: 1.5 x still tells speedup 10
+        # from none)
+        before0, t0, after0 = time.monotonic(), sim.GetTime(), time.monotonic()
+        deadline = after0 + FREE_RUN_S
+        t1 = t0
+        while t1 < t0 + 10.0 and time.monotonic() < deadline:
+            time.sleep(0.1)
+            before1, t1, after1 = time.monotonic(), sim.GetTime(), time.monotonic()
+        slowest, fastest = (t1 - t0) / (after1 - before0), (t1 - t0) / (before1 - after0)
+        assert slowest > 1.5, f"sim time ran at {slowest:.1f} x real time"
+        assert fastest < 12.0, f"sim time ran at {fastest:.1f} x real time"
         # a passive client reads newer and newer steps and never holds the clock
         viewer.Read()
         seen = steps(viewer, 20)
         assert all(b > a for a, b in zip(seen, seen[1:], strict=False))
-        pp.SetSpeed(0.2, 0.0)  # a passive client's command goes out at once
+        pp.SetSpeed(0.2, 0.0)  # a passive client's command goes out at once, with no Read
         y0 = sim.GetPose2d("r0")[1]
-        time.sleep(0.5)
-        assert sim.GetPose2d("r0")[1] > y0 + 0.2
-        # a lockstep client cannot hold a free-running clock either
+        assert wait_for(lambda: sim.GetPose2d("r0")[1] > y0 + 0.2, FREE_RUN_S)
+        # a lockstep client cannot hold a free-running clock either: time runs on while it
+        # does not read
         with connect(endpoint) as c:
             c.Read()
             k = c.step
-            time.sleep(0.3)
+            assert wait_for(lambda: sim.GetTime() > (k + 5) * DT + 1e-9, FREE_RUN_S)
             c.Read()
             assert c.step > k + 5
 

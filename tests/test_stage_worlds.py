@@ -16,9 +16,9 @@ import pytest
 from conftest import STAGE_WORLDS
 from serverfix import ZENSTAGE
 from zenstage.proxies import BumperProxy, PlayerClient, Position2dProxy
-from zenstage.server import world
-from zenstage.server.inprocess import InProcessTransport
-from zenstage.server.worldfile import WorldFileError
+from zenstage.server.service.inprocess import InProcessTransport
+from zenstage.server.sim import world
+from zenstage.server.sim.worldfile import WorldFileError
 
 DATA = Path(__file__).resolve().parent / "data" / "stage"
 ROOMBA = DATA / "roomba.world"
@@ -71,6 +71,7 @@ def test_without_stagepath_the_missing_include_is_one_line(monkeypatch) -> None:
     assert "\n" not in msg
 
 
+@pytest.mark.slow
 def test_roomba_renders_from_the_command_line(tmp_path) -> None:
     env = dict(os.environ, STAGEPATH=str(STAGE_WORLDS))
     out = tmp_path / "roomba.png"

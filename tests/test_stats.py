@@ -9,7 +9,7 @@ import warnings
 import numpy as np
 import pytest
 import scipy.stats
-from zenstage.tools import stats
+from zenstage.tools.experiment import stats
 
 
 def test_sigma_and_phi_small_example():

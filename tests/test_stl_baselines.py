@@ -17,9 +17,9 @@ from zenstage.client.stl import genome, loop, params
 from zenstage.client.stl import run as stl_run
 from zenstage.client.stl.network import MODES, RANDOM, SINGLE, Network
 from zenstage.proxies import PlayerClient, SimulationProxy
-from zenstage.server import world as world_mod
-from zenstage.server.inprocess import InProcessTransport
-from zenstage.tools import procs
+from zenstage.server.service.inprocess import InProcessTransport
+from zenstage.server.sim import world as world_mod
+from zenstage.tools.jobs import procs
 
 DATA = Path(__file__).resolve().parent / "data" / "stl"
 FIXTURE = DATA / "fixture.toml"
@@ -130,6 +130,7 @@ def test_random_repeats_from_its_seed_and_differs_between_seeds():
     assert all(line["c"] == [1.0] * 5 for line in a)
 
 
+@pytest.mark.slow
 def test_baselines_over_zenoh_follow_the_in_process_trajectory(tmp_path: Path):
     """``zenstage run stl --mode single`` against a real server, then ``random`` through the
     Python API after a reset to the same seed: each cycle's log as in-process."""
@@ -159,6 +160,7 @@ def test_baselines_over_zenoh_follow_the_in_process_trajectory(tmp_path: Path):
     assert _log(buf) == _in_process(RANDOM, SEED, cycles)[1]
 
 
+@pytest.mark.slow
 def test_run_stl_and_demo_refuse_an_unknown_mode():
     r = run_cli("run", "stl", "--genome", str(DATA / "pioneer-s1.genome"), "--platform",
                 "pioneer", "--mode", "greedy", "--connect", "tcp/127.0.0.1:9")  # fmt: skip

@@ -12,8 +12,8 @@ from conftest import WORLDS
 from zenstage.client.stl import genome, loop, params
 from zenstage.client.stl import run as stl_run
 from zenstage.proxies import PlayerClient
-from zenstage.server import world as world_mod
-from zenstage.server.inprocess import InProcessTransport
+from zenstage.server.service.inprocess import InProcessTransport
+from zenstage.server.sim import world as world_mod
 
 STL = Path(__file__).resolve().parents[1] / "client" / "stl"
 DATA = Path(__file__).resolve().parent / "data" / "stl"

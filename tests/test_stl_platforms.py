@@ -13,8 +13,8 @@ from zenstage.client.platforms.pioneer import PioneerRobot, wheel_speeds_to_velo
 from zenstage.client.stl import params
 from zenstage.client.stl.sensing import BLOB_CENTRE, LEVEL_NONE
 from zenstage.proxies import PlayerClient, SimulationProxy
-from zenstage.server import world as world_mod
-from zenstage.server.inprocess import InProcessTransport
+from zenstage.server.service.inprocess import InProcessTransport
+from zenstage.server.sim import world as world_mod
 
 P = params.load()
 #: eq. (2)/(3) as the paper gives them (the defaults choose the similar kinematics)

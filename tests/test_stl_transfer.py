@@ -25,8 +25,8 @@ from zenstage.client.stl.sensing import (
     SIDE_RIGHT,
 )
 from zenstage.proxies import PlayerClient
-from zenstage.server import world as world_mod
-from zenstage.server.inprocess import InProcessTransport
+from zenstage.server.service.inprocess import InProcessTransport
+from zenstage.server.sim import world as world_mod
 
 #: The spec's selection (no gate, random ties, no restore) and the paper's sonar reading.
 SPEC = {

@@ -10,11 +10,11 @@ from pathlib import Path
 import pytest
 from conftest import WORLDS, run_cli
 from zenstage.client.stl import run as stl_run
-from zenstage.client.stl.bench import bench_stl
 from zenstage.proxies import PlayerClient
-from zenstage.server import world as world_mod
-from zenstage.server.inprocess import InProcessTransport
-from zenstage.tools import procs
+from zenstage.server.service.inprocess import InProcessTransport
+from zenstage.server.sim import world as world_mod
+from zenstage.tools.bench.stl import bench_stl
+from zenstage.tools.jobs import procs
 
 DATA = Path(__file__).resolve().parent / "data" / "stl"
 LINE = re.compile(
@@ -26,6 +26,7 @@ S1_SEED = 3
 TRAINING_SEED = 16
 
 
+@pytest.mark.slow
 def test_cli_pioneer_finishes_s1_over_zenoh(tmp_path: Path):
     log = tmp_path / "s1.jsonl"
     with procs.server(str(WORLDS / "s1.world"), "--seed", str(S1_SEED)) as (endpoint, _proc):
@@ -78,6 +79,7 @@ def test_cli_pioneer_finishes_s1_over_zenoh(tmp_path: Path):
     assert (here.status, round(here.task_time, 1), here.collisions) == ("goal", t, c)
 
 
+@pytest.mark.slow
 def test_epuck_finishes_training_world_over_zenoh():
     with procs.server(str(WORLDS / "training.world"), "--seed", str(TRAINING_SEED)) as (
         endpoint,
@@ -126,6 +128,7 @@ def test_cli_bad_params_names_the_key(tmp_path: Path):
     assert "pioneer.zeta must be a number" in err
 
 
+@pytest.mark.slow
 def test_cli_usage_errors_and_no_server():
     assert "--genome" in _cli_error("--platform", "pioneer")
     assert "invalid choice: 'khepera'" in _cli_error(
@@ -165,6 +168,7 @@ def test_cli_unwritable_log(tmp_path: Path):
     assert "dir.jsonl: No such file or directory" in err
 
 
+@pytest.mark.slow
 def test_cli_platform_mismatch_and_steps(tmp_path: Path):
     with procs.server(str(WORLDS / "s1.world")) as (endpoint, _proc):
         r = run_cli(

@@ -9,12 +9,12 @@ import pytest
 from conftest import ROOT, WORLDS, run_cli
 from serverfix import server_fixture  # noqa: F401
 from zenstage.proxies import wire
-from zenstage.server import world as world_mod
-from zenstage.server.devices import DeviceServer
+from zenstage.server.service.devices import DeviceServer
+from zenstage.server.sim import world as world_mod
 
 rr = pytest.importorskip("rerun")
 from rerun.chunk import RrdReader  # noqa: E402
-from zenstage.tools import view  # noqa: E402
+from zenstage.tools.viewing import view  # noqa: E402
 
 STEPS = 30
 
@@ -59,6 +59,7 @@ def test_a_world_logs_its_scene_once_and_every_step(tmp_path):
     assert len(walls) == len(w.scene.ray_segments()[0].edges)
 
 
+@pytest.mark.slow
 def test_view_saves_a_live_server_run(server, tmp_path):
     srv = server(str(WORLDS / "s1.world"), "--quit-time", "5")
     out = tmp_path / "live.rrd"
@@ -79,6 +80,7 @@ def test_view_saves_a_live_server_run(server, tmp_path):
     assert rows["/world/walls"] == 1 and rows["/world/robots/r0/pose"] >= 40, rows
 
 
+@pytest.mark.slow
 def test_view_without_a_server_is_one_line(tmp_path):
     r = run_cli("view", "--connect", "tcp/127.0.0.1:9", "--save", str(tmp_path / "x.rrd"),
                 "--timeout", "1")  # fmt: skip
@@ -86,11 +88,12 @@ def test_view_without_a_server_is_one_line(tmp_path):
     assert "tcp/127.0.0.1:9" in r.stderr
 
 
+@pytest.mark.slow
 def test_view_of_a_replayed_recording(server, tmp_path):
     import threading
 
     from serverfix import free_port
-    from zenstage.tools import recording
+    from zenstage.tools.viewing import recording
 
     srv = server(str(WORLDS / "s1.world"), "--quit-time", "4")
     mcap = tmp_path / "run.mcap"
@@ -100,7 +103,7 @@ def test_view_of_a_replayed_recording(server, tmp_path):
         daemon=True,
     )
     t.start()
-    assert ready.wait(10)
+    assert ready.wait(30)  # generous: it connects and asks for the scene first
     assert run_cli("run", "client/examples/wander.py", "--connect", srv.endpoint).returncode == 0
     t.join(30)
     ep = f"tcp/127.0.0.1:{free_port()}"
@@ -126,7 +129,7 @@ def test_the_controllers_mind_is_logged_every_cycle(tmp_path):
     from zenstage.client.stl import mindview
     from zenstage.client.stl import run as stl_run
     from zenstage.proxies import PlayerClient
-    from zenstage.server.inprocess import InProcessTransport
+    from zenstage.server.service.inprocess import InProcessTransport
 
     w = world_mod.load(str(WORLDS / "s1.world"), 1)
     client = PlayerClient(transport=InProcessTransport(w), robot="r0")

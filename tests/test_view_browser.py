@@ -18,6 +18,8 @@ import pytest
 from conftest import ROOT, WORLDS, run_cli
 from serverfix import free_port, server_fixture  # noqa: F401
 
+pytestmark = pytest.mark.slow  # a real browser
+
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 #: Rerun's web viewer: how long to wait for it to draw (s)
 LOAD_S = 150

@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 from conftest import BOT_DEFINE, ROOT, STAGE_WORLDS, run_cli
-from zenstage.server import world as world_mod
-from zenstage.server.models.ranger import RangerModel
-from zenstage.server.worldfile import WorldFileError
+from zenstage.server.sim import world as world_mod
+from zenstage.server.sim.models.ranger import RangerModel
+from zenstage.server.sim.worldfile import WorldFileError
 
 SIMPLE = str(STAGE_WORLDS / "simple.world")
 
@@ -44,6 +44,7 @@ def test_simple_world_loads_like_stage():
     assert body[:, 1].min() == pytest.approx(-0.19) and body[:, 1].max() == pytest.approx(0.19)
 
 
+@pytest.mark.slow
 def test_render_simple_world_cli(tmp_path):
     out = tmp_path / "simple.png"
     r = run_cli("render", SIMPLE, "-o", str(out))
@@ -269,6 +270,7 @@ position( name "o" pose [0 3 0 0] localization "odom" odom_error [0.2 0.2 0 0.2]
     assert 0.0 < drift < 0.5
 
 
+@pytest.mark.slow
 def test_sim_cli_prints_poses_stalls_collisions(write_world):
     path = write_world(WALL_WORLD)
     r = run_cli("sim", path, "--steps", "60", "--speed", "0.5", "0")
@@ -278,6 +280,7 @@ def test_sim_cli_prints_poses_stalls_collisions(write_world):
     assert "stalled" in line and "collisions 3" in line  # pinned for 2.6 s: at 0, 1 and 2 s
 
 
+@pytest.mark.slow
 def test_unknown_robot_is_a_clear_error(write_world):
     path = write_world(WALL_WORLD)
     r = run_cli("sim", path, "--robot", "nobody", "--steps", "1")

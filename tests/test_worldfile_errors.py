@@ -19,9 +19,9 @@ from pathlib import Path
 
 import pytest
 from conftest import STAGE_WORLDS, run_cli
-from zenstage.server import world
-from zenstage.server.models.model import Model
-from zenstage.server.worldfile import WorldFileError
+from zenstage.server.sim import world
+from zenstage.server.sim.models.model import Model
+from zenstage.server.sim.worldfile import WorldFileError
 
 BAD = Path(__file__).resolve().parent / "data" / "bad"
 STAGE = STAGE_WORLDS
@@ -198,6 +198,7 @@ def cli_results(tmp_path_factory) -> dict[str, subprocess.CompletedProcess]:
     return dict(zip(CLI_CASES, run_cli_many(jobs), strict=True))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fixture", CLI_CASES)
 def test_cli_prints_one_line(fixture: str, cli_results) -> None:
     template = dict(GOLDEN)[fixture]
@@ -210,6 +211,7 @@ def test_cli_prints_one_line(fixture: str, cli_results) -> None:
     assert "wrote" not in r.stdout
 
 
+@pytest.mark.slow
 def test_cli_loads_simple_world(tmp_path: Path) -> None:
     r = run_cli("render", str(STAGE / "simple.world"), "-o", str(tmp_path / "s.png"), cwd=tmp_path)
     assert r.returncode == 0, r.stderr
@@ -251,6 +253,7 @@ def test_unreadable_world_file(tmp_path: Path) -> None:
     assert msg == f"{p}: cannot read world file: No such file or directory"
 
 
+@pytest.mark.slow
 def test_cli_missing_world_file(tmp_path: Path) -> None:
     p = tmp_path / "nope.world"
     r = run_cli("render", str(p), "-o", str(tmp_path / "o.png"), cwd=tmp_path)
@@ -305,6 +308,7 @@ def test_warning_unsimulated_types() -> None:
         assert m.kind == kind
 
 
+@pytest.mark.slow
 def test_cli_prints_warnings_and_renders(tmp_path: Path) -> None:
     fixture = "warn_unused_property.world"
     out = tmp_path / "w.png"
@@ -390,6 +394,7 @@ def fuzz(tmp_path_factory) -> list[tuple[Path, str, str, str, str]]:
     return [(p, target, text, *_load_outcome(p)) for p, target, text in _mutants(root)]
 
 
+@pytest.mark.slow
 def test_fuzz_never_crashes(fuzz) -> None:
     crashes = [f for f in fuzz if f[3] == "crash"]
     if crashes:
@@ -402,6 +407,7 @@ def test_fuzz_never_crashes(fuzz) -> None:
     assert kinds.count("ok") >= FUZZ_COUNT // 10
 
 
+@pytest.mark.slow
 def test_fuzz_errors_are_one_line_with_a_sane_location(fuzz) -> None:
     pat = re.compile(r"^(?P<path>/[^:]+):(?P<line>\d+):(?P<col>\d+): \S")
     for p, _target, _text, kind, msg in fuzz:
@@ -416,6 +422,7 @@ def test_fuzz_errors_are_one_line_with_a_sane_location(fuzz) -> None:
         assert 1 <= int(m["line"]) <= n_lines, msg
 
 
+@pytest.mark.slow
 def test_fuzz_through_cli(fuzz) -> None:
     step = len(fuzz) // FUZZ_CLI_COUNT
     picked = fuzz[::step][:FUZZ_CLI_COUNT]

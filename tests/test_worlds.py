@@ -8,10 +8,10 @@ import math
 import numpy as np
 import pytest
 from conftest import WORLDS
-from zenstage.server import world as world_mod
-from zenstage.server.models.blobfinder import BlobfinderModel
-from zenstage.server.models.camera import CameraModel
-from zenstage.server.models.ranger import RangerModel
+from zenstage.server.sim import world as world_mod
+from zenstage.server.sim.models.blobfinder import BlobfinderModel
+from zenstage.server.sim.models.camera import CameraModel
+from zenstage.server.sim.models.ranger import RangerModel
 
 BUNDLED = ["training", "s1", "s2", "s3"]
 

@@ -1,29 +1,47 @@
-"""What the zenstage tools share: where the bundled files are, world names, exit codes.
+"""What the zenstage tools share: where the bundled files are, world names, exit codes, options.
 
 One place for the paths (the bundled worlds, the shipped genome), the one way a world is named
 on the command line (a file, else a bundled world of that name), the exit codes every command
-uses, and the user-error type whose message is the one line a command prints.
+uses and the user-error type whose message is the one line a command prints (both from
+``client/exitcodes.py``), the content digests that fingerprint a result, and the options
+several commands share.
 """
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import functools
 import hashlib
 import json
+from collections.abc import Callable
 from importlib import metadata
 from pathlib import Path
 
-from ..client.exitcodes import EXIT_INTERRUPTED, EXIT_RUN_ERROR, EXIT_USER_ERROR  # noqa: F401
+from ..client.exitcodes import (  # noqa: F401  (re-exported: every command's one import)
+    EXIT_INTERRUPTED,
+    EXIT_RUN_ERROR,
+    EXIT_USER_ERROR,
+    UserError,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 WORLDS = ROOT / "worlds"
 GENOMES = ROOT / "genomes"
 GENOME = GENOMES / "epuck-evolved.txt"
 
+#: How a command adds its parser to ``zenstage`` (``cli.py``): ``command(name, help, **kw)``
+#: makes the sub-parser, with every option's default in its help.
+Command = Callable[..., argparse.ArgumentParser]
+GENOME_HELP = "genetic sequence file (none given: genomes/epuck-evolved.txt)"
 
-class UserError(ValueError):
-    """A bad option or file: its message is the one line a command prints."""
+
+def add_run_options(p: argparse.ArgumentParser) -> None:
+    """The options evolve, experiment and calibrate share: parameters, where the runs go."""
+    p.add_argument("--params", help="a TOML file overriding client/stl/defaults.toml")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, help="local processes (none given: all cores)")
+    where.add_argument("--scheduler", help="a Dask scheduler, e.g. tcp://HOST:8786")
 
 
 def resolve_world(name: str) -> str:
@@ -62,7 +80,7 @@ def file_digest(*paths: str | Path) -> str:
 @functools.cache
 def world_digest(file: str) -> str:
     """Content hash of a world: the file, its includes and bitmaps (by any path to them)."""
-    from ..server import worldfile
+    from ..server.sim import worldfile
 
     try:
         return file_digest(*worldfile.load(file).sources())

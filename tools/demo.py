@@ -21,10 +21,11 @@ from ..client.stl import run as stl_run
 from ..client.stl.loop import PoseTrail
 from ..client.stl.network import MODES
 from ..proxies import PlayerClient, PlayerError
-from ..server import world as world_mod
-from ..server.worldfile import WorldFileError
-from . import procs, render
+from ..server import render
+from ..server.sim import world as world_mod
+from ..server.sim.worldfile import WorldFileError
 from .common import EXIT_RUN_ERROR, EXIT_USER_ERROR, GENOME, WORLDS
+from .jobs import procs
 
 
 def run(
@@ -43,7 +44,7 @@ def run(
     with procs.server(world, "--seed", str(seed)) as (endpoint, _proc):
         trace, stop_view = trail, None
         if record:
-            from .view import record_world_and_mind
+            from .viewing.view import record_world_and_mind
 
             trace, stop_view = record_world_and_mind(endpoint, record, robot, trail)
         client = PlayerClient(connect=endpoint, robot=robot)

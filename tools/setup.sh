@@ -16,6 +16,6 @@ stamp=.venv/.zenstage-installed
 if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ]; then
   echo "zenstage: installing into .venv (log: .venv/pip.log)"
   .venv/bin/python -m pip install --quiet -e ".[test]" >> .venv/pip.log 2>&1 || { cat .venv/pip.log; exit 1; }
-  .venv/bin/python -c "import zenstage.server.world, zenoh, pymunk, cv2" 
+  .venv/bin/python -c "import zenstage.server.sim.world, zenoh, pymunk, cv2" 
   touch "$stamp"
 fi

@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 
 import gymnasium as gym
-import zenstage.tools.gymenv  # noqa: F401  (registers zenstage/Navigate-v0)
+import zenstage.client.gym  # noqa: F401  (registers zenstage/Navigate-v0)
 from gymnasium.wrappers import FlattenObservation
 
 

@@ -12,14 +12,17 @@ environment's. Compare its return with an RL agent's on the same seeds (see ``gy
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 import numpy as np
+from zenstage.client import gym as gymenv
 from zenstage.client.platforms.pioneer import PioneerRobot, wheel_speeds_to_velocity
 from zenstage.client.stl import loop
 from zenstage.client.stl import params as params_mod
 from zenstage.client.stl.network import IDIOTYPIC, MODES
-from zenstage.tools import gymenv
-from zenstage.tools.common import GENOME
+
+#: The shipped genome (``genomes/epuck-evolved.txt`` beside ``client/``).
+GENOME = Path(__file__).resolve().parents[2] / "genomes" / "epuck-evolved.txt"
 
 
 class EnvPioneer(PioneerRobot):
@@ -40,7 +43,7 @@ class EnvPioneer(PioneerRobot):
 
     def Execute(self, left: float, right: float) -> None:
         v, w = wheel_speeds_to_velocity(left, right, self.params.pioneer)
-        (vlo, vhi), (wlo, whi) = self.env._v, self.env._w
+        (vlo, vhi), (wlo, whi) = self.env.velocity_bounds
         self.action = np.array(
             [v / vhi if v >= 0 else -v / vlo, w / whi if w >= 0 else -w / wlo], np.float32
         ).clip(-1, 1)

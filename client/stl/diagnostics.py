@@ -15,7 +15,7 @@ did not. Per run (``Diagnostics.summary()``):
   the cycle's antigen (it was chosen although reinforcement had found it useless).
 
 Route progress needs the world (a shortest path to the goal) and is added by the tools from the
-robot's path (``tools/experiment.py``).
+robot's path (``tools/experiment/runs.py``).
 """
 
 from __future__ import annotations

@@ -141,7 +141,7 @@ class Selection:
 
 @dataclass(frozen=True)
 class Ltl:
-    """The LTL phase's GA (tools/evolve.py): eq. (1)'s rho there, replacement, stopping."""
+    """The LTL phase's GA (client/ltl/): eq. (1)'s rho there, replacement, stopping."""
 
     rho: float = key(*NONNEG)
     initial_score: float = key()

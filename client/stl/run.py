@@ -41,7 +41,7 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(message)
 
 
-def _parser() -> argparse.ArgumentParser:
+def parser() -> argparse.ArgumentParser:
     p = _Parser(
         prog="zenstage run stl",
         add_help=False,
@@ -119,9 +119,10 @@ def run(
 
 
 def main(args: argparse.Namespace) -> int:
-    """The ``zenstage run stl`` entry: ``args`` from tools/cli.py, our options in args.extra."""
+    """The ``zenstage run stl`` entry: ``args`` from tools/commands.py, our options in
+    args.extra."""
     try:
-        opts = _parser().parse_args(list(getattr(args, "extra", []) or []))
+        opts = parser().parse_args(list(getattr(args, "extra", []) or []))
     except UsageError as e:
         print(f"zenstage run stl: {e}", file=sys.stderr)
         return EXIT_USER_ERROR

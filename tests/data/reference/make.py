@@ -101,7 +101,7 @@ def _digest(w, steps: int = 150, every: int = 10) -> list[str]:
 
 
 def digests() -> dict[str, list[str]]:
-    from zenstage.server import world as world_mod
+    from zenstage.server.sim import world as world_mod
 
     out = {}
     for rel in WORLDS:

@@ -1,0 +1,1 @@
+"""Ray casting against the scene's segments: the numpy reference and the compiled caster."""

@@ -1,1 +1,0 @@
-"""zenstage server/models."""

@@ -1,0 +1,1 @@
+"""zenstage server/sim/models: one file per model kind."""

@@ -1,0 +1,293 @@
+"""Stage's ``ranger`` model and its ``sensor`` children (sonar, IR, laser).
+
+Configuration follows ``libstage/model_ranger.cc``: each sensor has a pose on the ranger, a
+size, a field of view, a range ``[min max]``, a number of samples and noise
+``[range_const range_prop angular]``. zenstage adds two sensor properties:
+
+- ``lookup [ d0 v0 n0  d1 v1 n1 ... ]`` (Webots' ``lookupTable``): distance (m) -> raw value,
+  linearly interpolated, Gaussian noise of std ``n * value``; beyond the table the last value.
+- ``reduce "nearest" | "mean" | "first"``: how several samples of one sensor become its one
+  reading. Default ``nearest`` (a sonar cone) without a lookup table, ``mean`` with one
+  (Webots' infra-red rule). Stage itself publishes the first sample only.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit
+
+from ...casters.raycast import RANGER, Hits, RayCaster, Rays, place_rays, ray_fan
+from .. import geometry
+from ..worldfile import Entity, WorldFileError
+from .model import Model
+
+#: Stage's sensor defaults (model_ranger.cc): fov in radians.
+SENSOR_DEFAULT_SIZE = (0.02, 0.02, 0.02)
+SENSOR_DEFAULT_RANGE = (0.0, 5.0)
+SENSOR_DEFAULT_FOV = 0.1
+SENSOR_DEFAULT_COLOR = (0.0, 0.0, 1.0, 0.15)
+REDUCTIONS = ("nearest", "mean", "first")
+#: More rays per sensor than any real device has; beyond this a world file is a typo.
+MAX_SAMPLES = 100_000
+
+
+@njit(cache=True)
+def _nearest_samples(d, seg, ret, simple):  # pragma: no cover - compiled
+    """The noiseless, table-free reduction in one compiled call (a sonar ring's common case):
+    each ray's intensity (its segment's ``ranger_return``, 0 on a miss), then per sensor the
+    sample numpy's ``argmin`` would pick (the first least range; the first NaN if any).
+    Returns (ray values, ray intensities, sensor values, sensor intensities)."""
+    n = d.shape[0]
+    v = d.copy()
+    inten = np.empty(n)
+    for r in range(n):
+        inten[r] = ret[seg[r]] if seg[r] >= 0 else 0.0
+    k_n, c_n = simple.shape
+    values = np.empty(k_n)
+    intensity = np.empty(k_n)
+    for k in range(k_n):
+        best = simple[k, 0]
+        for c in range(1, c_n):
+            if math.isnan(v[best]):
+                break
+            q = simple[k, c]
+            if math.isnan(v[q]) or v[q] < v[best]:
+                best = q
+        values[k] = v[best]
+        intensity[k] = inten[best]
+    return v, inten, values, intensity
+
+
+@dataclass
+class Sensor:
+    """One transducer of a ranger, in the ranger's frame."""
+
+    pose: tuple[float, float, float, float]
+    size: tuple[float, float, float]
+    fov: float
+    range_min: float
+    range_max: float
+    samples: int
+    noise: tuple[float, float, float]
+    color: tuple[float, float, float, float]
+    lookup: np.ndarray | None = None  # (K, 3): distance, value, relative noise
+    reduce: str = "nearest"
+
+
+def load_sensor(e: Entity) -> Sensor:
+    pose = e.read_tuple("pose", "llla", (0.0, 0.0, 0.0, 0.0))
+    size = e.read_tuple("size", "lll", SENSOR_DEFAULT_SIZE)
+    fov = e.read_angle("fov", SENSOR_DEFAULT_FOV)
+    rmin, rmax = e.read_tuple("range", "ll", SENSOR_DEFAULT_RANGE)
+    if not 0 <= rmin <= rmax or rmax <= 0:
+        raise WorldFileError(
+            e.where("range"), "range must be [min max] with 0 <= min <= max, max > 0"
+        )
+    samples = e.read_int("samples", 1)
+    if samples < 1:
+        raise WorldFileError(e.where("samples"), f"samples must be at least 1, got {samples}")
+    if samples > MAX_SAMPLES:
+        raise WorldFileError(
+            e.where("samples"), f"samples must be at most {MAX_SAMPLES}, got {samples}"
+        )
+    noise = e.read_tuple("noise", "lff", (0.0, 0.0, 0.0))
+    color = e.read_tuple("color_rgba", "ffff", SENSOR_DEFAULT_COLOR)
+    e.touch("color")
+    lookup = None
+    if e.has("lookup"):
+        vals = e.read_numbers("lookup")
+        if len(vals) < 6 or len(vals) % 3:
+            raise WorldFileError(
+                e.where("lookup"),
+                "lookup needs triples [distance value noise ...], at least two; "
+                f"got {len(vals)} numbers",
+            )
+        lookup = np.array(vals, dtype=float).reshape(-1, 3)
+        if np.any(np.diff(lookup[:, 0]) <= 0):
+            raise WorldFileError(e.where("lookup"), "lookup distances must increase strictly")
+    reduce = e.read_string("reduce", "mean" if lookup is not None else "nearest")
+    if reduce not in REDUCTIONS:
+        raise WorldFileError(
+            e.where("reduce"), f'reduce must be "nearest", "mean" or "first", got "{reduce}"'
+        )
+    return Sensor(pose, size, fov, rmin, rmax, samples, noise, color, lookup, reduce)
+
+
+@dataclass
+class RangerModel(Model):
+    sensors: list[Sensor] = field(default_factory=list)
+
+
+def load_ranger(e: Entity, m: RangerModel) -> None:
+    for c in e.children:
+        if c.kind == "sensor":
+            m.sensors.append(load_sensor(c))
+
+
+@dataclass
+class RangerReading:
+    """One step's data of a ranger: one value per sensor (all samples for a single sensor)."""
+
+    ranges: np.ndarray
+    intensities: np.ndarray
+
+
+_NEAREST, _MEAN, _FIRST = (REDUCTIONS.index(r) for r in REDUCTIONS)
+
+
+class RangerArray:
+    """All rangers of a world, sensed together: one batched ray cast per step.
+
+    ``mounts`` gives each ranger's (robot slot or -1, pose in that robot's frame, base height).
+    Samples are reduced to one reading per sensor with padded (sensor, sample) index arrays, so
+    a thousand sonar rings cost the same few numpy calls as one.
+    """
+
+    ray_kind = RANGER
+    #: the rays of the last cast (origins, headings, distances), kept for drawing
+    last_rays: tuple | None = None
+
+    def __init__(self, models: list[RangerModel], mounts: list[tuple[int, tuple, float]]) -> None:
+        self.models = models
+        local, slot, z, length, sensor_of, fan_step = [], [], [], [], [], []
+        self.sensors: list[Sensor] = []
+        #: per ranger: (first sensor, sensor count, first ray, ray count, laser-like?)
+        self.layout: list[tuple[int, int, int, int, bool]] = []
+        for m, (s, pose, base_z) in zip(models, mounts, strict=True):
+            first_ray = len(local)
+            first_sensor = len(self.sensors)
+            for sen in m.sensors:
+                k = len(self.sensors)
+                self.sensors.append(sen)
+                sp = geometry.compose(pose, (sen.pose[0], sen.pose[1], sen.pose[3]))
+                for off in ray_fan(sen.fov, sen.samples):
+                    local.append((sp[0], sp[1], sp[2] + off))
+                    slot.append(s)
+                    z.append(base_z + sen.pose[2] + sen.size[2] / 2.0)
+                    length.append(sen.range_max)
+                    sensor_of.append(k)
+                    fan_step.append(sen.fov / max(sen.samples - 1, 1))
+            laser = len(m.sensors) == 1 and m.sensors[0].samples > 1
+            self.layout.append(
+                (first_sensor, len(m.sensors), first_ray, len(local) - first_ray, laser)
+            )
+        self.local = np.array(local, dtype=float).reshape(-1, 3)
+        self.slot = np.array(slot, dtype=np.int64)
+        self.z = np.array(z, dtype=float)
+        self.length = np.array(length, dtype=float)
+        self.sensor_of = np.array(sensor_of, dtype=np.int64)
+        self.fan_step = np.array(fan_step, dtype=float)
+        sens = self.sensors
+        self.range_const = np.array([s.noise[0] for s in sens])[self.sensor_of]
+        self.range_prop = np.array([s.noise[1] for s in sens])[self.sensor_of]
+        self.angular = np.array([s.noise[2] for s in sens])[self.sensor_of]
+        self.noisy = bool(np.any(self.range_const) or np.any(self.range_prop))
+        self.angle_noisy = bool(np.any(self.angular))
+        # padded (sensor, sample) -> ray index, -1 beyond a sensor's samples
+        n_s = len(sens)
+        width = max((s.samples for s in sens), default=1)
+        pad = np.full((n_s, width), -1, dtype=np.int64)
+        counts = np.zeros(n_s, dtype=np.int64)
+        for ray, k in enumerate(sensor_of):
+            pad[k, counts[k]] = ray
+            counts[k] += 1
+        self.pad = pad
+        self.counts = counts
+        self.reduce = np.array([REDUCTIONS.index(s.reduce) for s in sens], dtype=np.int8)
+        # rays through each distinct lookup table
+        tables: dict[bytes, tuple[np.ndarray, list[int]]] = {}
+        for k, sen in enumerate(sens):
+            if sen.lookup is not None:
+                tables.setdefault(sen.lookup.tobytes(), (sen.lookup, []))[1].append(k)
+        self.tables = [
+            (tab, np.nonzero(np.isin(self.sensor_of, ks))[0]) for tab, ks in tables.values()
+        ]
+        self.is_lookup = np.zeros(n_s, dtype=bool)
+        for _tab, rows in self.tables:
+            self.is_lookup[self.sensor_of[rows]] = True
+        uniform = n_s > 0 and bool(np.all(counts == counts[0])) and bool(np.all(pad >= 0))
+        nearest = bool(np.all(self.reduce == _NEAREST)) and not self.is_lookup.any()
+        self.simple = pad if uniform and nearest else None
+        self.single = pad[:, 0].copy() if uniform and pad.shape[1] == 1 else None
+        # the general reduction runs per group of sensors with the same sample count, so a
+        # 180-sample laser does not pad a thousand 3-sample sonars to 180 columns
+        self.groups = [
+            (idx, pad[idx, :c]) for c in np.unique(counts) for idx in [np.flatnonzero(counts == c)]
+        ]
+        self.ray_values = np.zeros(len(local))
+        self.ray_intensity = np.zeros(len(local))
+        self.values = np.zeros(n_s)
+        self.intensity = np.zeros(n_s)
+
+    def update(self, caster: RayCaster, poses: np.ndarray, rng: np.random.Generator) -> None:
+        """Cast every ray of every ranger and reduce samples to readings."""
+        if len(self.local) == 0:
+            return
+        ox, oy, ang = place_rays(self.local, self.slot, poses)
+        ang = self.perturb(ang, rng)
+        hits = caster.first_hits(Rays(ox, oy, ang, self.length, self.z, self.slot, RANGER))
+        self.finish(ox, oy, ang, hits, caster, rng)
+
+    def perturb(self, ang: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """Stage's angular noise on the ray headings (before casting)."""
+        if self.angle_noisy:
+            return ang + self.fan_step * self.angular * rng.uniform(-1.0, 1.0, len(ang)) * 0.5
+        return ang
+
+    def finish(self, ox, oy, ang, hits: Hits, caster: RayCaster, rng: np.random.Generator) -> None:
+        """Hits of this array's rays -> noisy ranges or raw values, reduced per sensor."""
+        self.last_rays = (ox, oy, ang, hits.dist)  # kept for drawing
+        d = hits.dist
+        if self.simple is not None and not self.noisy and not self.tables:
+            self.ray_values, self.ray_intensity, self.values, self.intensity = _nearest_samples(
+                d, hits.seg, caster.current.ranger_return, self.simple
+            )
+            return
+        hit = hits.seg >= 0
+        if self.noisy:
+            u = rng.uniform(-1.0, 1.0, len(d))
+            g = rng.standard_normal(len(d))
+            noisy = d + d * self.range_prop * u + g * self.range_const
+            d = np.where(hit, np.clip(noisy, 0.0, self.length), d)
+        v = d.copy()
+        for table, rows in self.tables:  # raw values through Webots-style lookup tables
+            dd = d[rows]
+            val = np.interp(dd, table[:, 0], table[:, 1])
+            rel = np.interp(dd, table[:, 0], table[:, 2])
+            v[rows] = np.maximum(val + rng.standard_normal(len(rows)) * rel * val, 0.0)
+        inten = np.where(hit, caster.current.ranger_return[np.maximum(hits.seg, 0)], 0.0)
+        self.ray_values, self.ray_intensity = v, inten
+        # reduce samples per sensor
+        if self.single is not None:  # one sample per sensor: every reduction is the sample
+            self.values, self.intensity = v[self.single], inten[self.single]
+            return
+        if self.simple is not None:  # every sensor: same samples, no table, nearest
+            j = np.argmin(v[self.simple], axis=1)
+            pick = self.simple[np.arange(len(j)), j]
+            self.values, self.intensity = v[pick], inten[pick]
+            return
+        values, intensity = np.empty(len(self.pad)), np.empty(len(self.pad))
+        for idx, pad in self.groups:
+            pv, pi = v[pad], inten[pad]
+            key = np.where(self.is_lookup[idx, None], -pv, pv)  # nearest: least range, most raw
+            j = np.argmin(key, axis=1)
+            rows = np.arange(len(pad))
+            near_v, near_i = pv[rows, j], pi[rows, j]
+            mean_v = np.nansum(pv, axis=1) / self.counts[idx]
+            mean_i = pi.sum(axis=1) / self.counts[idx]
+            red = self.reduce[idx]
+            values[idx] = np.select([red == _NEAREST, red == _MEAN], [near_v, mean_v], pv[:, 0])
+            intensity[idx] = np.select([red == _NEAREST, red == _MEAN], [near_i, mean_i], pi[:, 0])
+        self.values, self.intensity = values, intensity
+
+    def reading(self, k: int) -> RangerReading:
+        """Ranger ``k``'s current data (copies, safe to keep)."""
+        s0, ns, r0, nr, laser = self.layout[k]
+        if laser:
+            return RangerReading(
+                self.ray_values[r0 : r0 + nr].copy(), self.ray_intensity[r0 : r0 + nr].copy()
+            )
+        return RangerReading(self.values[s0 : s0 + ns].copy(), self.intensity[s0 : s0 + ns].copy())

@@ -1,0 +1,330 @@
+"""The commands of ``tools/`` itself: render, sim, serve and run (their code is here), and the
+options of demo (its code: ``demo.py``) and evolve (``evolve.py``).
+
+Each ``add_X(command)`` adds command X's parser to ``zenstage`` (``cli.py`` lists them in
+order). A command's code is imported only when it runs, so ``zenstage --help`` loads none of it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from ..client.exitcodes import for_cli
+from .common import EXIT_USER_ERROR, GENOME_HELP, Command, add_run_options
+
+PROGRESS_HELP = (
+    "show sim time, steps/s and x real time on stderr (default: when stderr is a terminal)"
+)
+
+
+def _load_world(path: str, seed: int = 0, quiet: bool = False):
+    from ..server.sim import world
+
+    w = world.load(path, seed)
+    if not quiet:
+        for warning in w.wf.warnings:
+            print(warning, file=sys.stderr)
+    return w
+
+
+def cmd_render(args: argparse.Namespace) -> int:
+    from ..server import render
+
+    w = _load_world(args.world, args.seed, args.quiet)
+    render.render(w, args.output, sensors=args.sensors)
+    print(f"wrote {args.output}")
+    return 0
+
+
+def add_render(command: Command) -> None:
+    r = command("render", "draw a world file to a PNG")
+    r.add_argument("world", help="a Stage world file")
+    r.add_argument("-o", "--output", default="world.png", help="the PNG to write")
+    r.add_argument("--seed", type=int, default=0, help="layout seed (place_random worlds)")
+    r.add_argument("--sensors", action="store_true", help="draw rays, blobs and camera images")
+    r.add_argument("-q", "--quiet", action="store_true", help="do not print warnings")
+    r.set_defaults(func=cmd_render)
+
+
+def cmd_sim(args: argparse.Namespace) -> int:
+    w = _load_world(args.world, args.seed, args.quiet)
+    vx, va = args.speed
+    targets = args.robot or list(w.robots)
+    for name in targets:
+        w.set_speed(name, vx, 0.0, va)
+    from .jobs.progress import RunProgress, wanted
+
+    bar = RunProgress(w.interval_sim, args.steps, wanted(args.progress))
+    steps = 0
+    for _ in range(args.steps):
+        if w.done:
+            break
+        w.step()
+        steps += 1
+        bar.update(steps, w.time)
+    bar.close(steps, w.time)
+    print(f"world {w.name}: {steps} steps, sim time {w.time:.2f} s, seed {w.seed}")
+    for r in w.positions:
+        x, y, a = w.poses[r.slot]
+        if w.drive.stall[r.slot]:
+            stall = "stalled"
+        else:
+            stall = "moving" if abs(w.drive.vel[r.slot]).max() > 0 else "still"
+        print(
+            f"  {r.name:12s} x {x:8.3f}  y {y:8.3f}  a {a * 57.29577951308232:7.1f} deg  "
+            f"{stall:7s}  collisions {int(w.drive.collisions[r.slot])}"
+        )
+    ep = w.episode
+    if ep.status == "goal":
+        print(f"episode: goal reached by {ep.robot} at {ep.time:.1f} s")
+    elif ep.status == "timeout":
+        print(f"episode: timed out at {ep.time:.1f} s (quit_time)")
+    else:
+        print("episode: running")
+    if args.output:
+        from ..server import render
+
+        render.render(w, args.output)
+        print(f"wrote {args.output}")
+    return 0
+
+
+def add_sim(command: Command) -> None:
+    s = command("sim", "step a world headless with constant robot speeds")
+    s.add_argument("world", help="a Stage world file")
+    s.add_argument("--steps", type=int, default=100, help="steps of interval_sim to run")
+    s.add_argument(
+        "--speed",
+        type=float,
+        nargs=2,
+        default=(0.0, 0.0),
+        metavar=("V", "W"),
+        help="forward speed (m/s) and turn rate (rad/s) given to every robot",
+    )
+    s.add_argument("--robot", action="append", help="only drive this robot (repeatable)")
+    s.add_argument("--seed", type=int, default=0, help="seed of every random choice")
+    s.add_argument("-o", "--output", help="also write a PNG of the final state")
+    s.add_argument("-q", "--quiet", action="store_true", help="do not print warnings")
+    s.add_argument("--progress", action=argparse.BooleanOptionalAction, help=PROGRESS_HELP)
+    s.set_defaults(func=cmd_sim)
+
+
+def cmd_serve(args: argparse.Namespace) -> int:
+    import signal
+    import threading
+
+    from ..server.service.zenoh_service import ServeOptions, Service, ServiceError
+
+    w = _load_world(args.world, args.seed, args.quiet)
+    if args.quit_time is not None:
+        if not args.quit_time >= 0:
+            print(f"zenstage: --quit-time must be >= 0 s, got {args.quit_time}", file=sys.stderr)
+            return EXIT_USER_ERROR
+        w.quit_time = args.quit_time
+    speedup = args.speedup if args.speedup is not None else w.speedup
+    opts = ServeOptions(
+        listen=args.listen,
+        name=args.name,
+        sync=args.speedup is None,
+        speedup=speedup,
+        zenoh_config=args.zenoh_config,
+        stay=args.stay,
+    )
+    try:
+        svc = Service(w, opts)
+    except ServiceError as e:
+        print(f"zenstage: {e}", file=sys.stderr)
+        return EXIT_USER_ERROR
+    mode = (
+        "lockstep"
+        if opts.sync
+        else (
+            f"free-running at {speedup:g}x real time"
+            if speedup > 0
+            else "free-running, as fast as possible"
+        )
+    )
+    print(
+        f'zenstage serve: world {w.path} as "{svc.prefix}" on {svc.endpoints} ({mode}, '
+        f"seed {w.seed})"
+    )
+    from ..proxies import zconfig
+
+    open_eps = zconfig.listens_openly(svc.settings)
+    if open_eps and not zconfig.authenticates(svc.settings):
+        print(
+            f"zenstage serve: warning: listening on {', '.join(open_eps)}, which other hosts "
+            "can reach, with no authentication: anyone there can drive the robots (give a "
+            "--zenoh-config with user/password or mutual TLS; README: Running on a network)",
+            file=sys.stderr,
+        )
+    for name, devs in svc.dev.by_robot.items():
+        print(f"  robot {name}: " + ", ".join(f"{d.address} ({d.model.name})" for d in devs))
+    print("zenstage serve: ready", flush=True)
+
+    def on_signal(signum, frame):
+        svc.stop()
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    from .jobs.progress import wanted, watch
+
+    shown = threading.Event()
+    if wanted(args.progress):
+        watch(w, shown, True, lambda: f"lockstep clients: {len(svc.sync_clients)}")
+    try:
+        return svc.run()
+    finally:
+        shown.set()
+
+
+def add_serve(command: Command) -> None:
+    v = command("serve", "serve a world's devices over Zenoh")
+    v.add_argument("world", help="a Stage world file")
+    v.add_argument(
+        "--listen",
+        help="Zenoh endpoint to listen on (none given: the --zenoh-config file's, else "
+        "tcp/127.0.0.1:7447)",
+    )
+    v.add_argument("--name", help="key prefix (none given: the world file's stem)")
+    mode = v.add_mutually_exclusive_group()
+    mode.add_argument("--sync", action="store_true", help="lockstep with the clients (the default)")
+    mode.add_argument(
+        "--speedup", type=float, help="free-running at this multiple of real time (<= 0: max)"
+    )
+    v.add_argument("--seed", type=int, default=0, help="seed of every random choice")
+    v.add_argument("--zenoh-config", help="a Zenoh JSON5 config file (routers, TLS, ACL)")
+    v.add_argument("--stay", action="store_true", help="free-running: keep serving after quit_time")
+    v.add_argument("--quit-time", type=float, help="episode limit in s (none given: the world's)")
+    v.add_argument("-q", "--quiet", action="store_true", help="do not print warnings")
+    v.add_argument("--progress", action=argparse.BooleanOptionalAction, help=PROGRESS_HELP)
+    v.set_defaults(func=cmd_serve)
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    import importlib.util
+
+    from ..proxies import PlayerClient, PlayerError
+
+    path = args.controller
+    if args.show_help:  # the STL controller's options follow the run options
+        args.parser.print_help()
+        if path == "stl":
+            from ..client.stl.run import parser as stl_parser
+
+            print()
+            stl_parser().print_help()
+        return 0
+    if path is None:
+        print(
+            "zenstage run: give a controller (PATH.py or stl; see zenstage run --help)",
+            file=sys.stderr,
+        )
+        return EXIT_USER_ERROR
+    if path == "stl":  # the paper's controller: zenstage run stl --genome FILE ...
+        from ..client.stl.run import main as stl_main
+
+        return stl_main(args)
+    spec = importlib.util.spec_from_file_location("zenstage_controller", path)
+    if spec is None or not path.endswith(".py"):
+        print(
+            f"zenstage: {path}: expected a Python file defining main(client, args)", file=sys.stderr
+        )
+        return EXIT_USER_ERROR
+    try:
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+    except FileNotFoundError:
+        print(f"zenstage: {path}: no such file", file=sys.stderr)
+        return EXIT_USER_ERROR
+    if not callable(getattr(module, "main", None)):
+        print(f"zenstage: {path}: defines no main(client, args)", file=sys.stderr)
+        return EXIT_USER_ERROR
+    try:
+        client = PlayerClient(
+            robot=args.robot,
+            connect=args.connect,
+            name=args.name,
+            timeout=args.timeout,
+            zenoh_config=args.zenoh_config,
+        )
+    except PlayerError as e:
+        print(f"zenstage: {for_cli(e.GetErrorStr())}", file=sys.stderr)
+        return EXIT_USER_ERROR
+    try:
+        rc = module.main(client, args)
+    except PlayerError as e:
+        print(f"zenstage: {e}", file=sys.stderr)
+        return 1
+    finally:
+        client.close()
+    return int(rc or 0)
+
+
+def add_run(command: Command) -> None:
+    u = command("run", "run a controller file defining main(client, args), or stl", add_help=False)
+    u.add_argument(
+        "controller",
+        nargs="?",
+        help="PATH.py, or stl for the paper's immune-network controller (zenstage run stl --help)",
+    )
+    u.add_argument(
+        "-h", "--help", action="store_true", dest="show_help", help="show this help and exit"
+    )
+    u.add_argument("--robot", help="robot name (none given: the only robot)")
+    u.add_argument("--connect", help="server endpoint (none given: tcp/127.0.0.1:7447)")
+    u.add_argument("--name", help="server name (key prefix) if several share the endpoint")
+    u.add_argument("--timeout", type=float, default=2.0, help="seconds to find the server")
+    u.add_argument("--zenoh-config", help="a Zenoh JSON5 config file (credentials, TLS)")
+    u.add_argument("--steps", type=int, default=0, help="stop after this many steps (0: episode)")
+    u.add_argument("--seed", type=int, default=0, help="seed for the controller's own choices")
+    u.set_defaults(func=cmd_run, parser=u)
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    from . import demo
+
+    return demo.main(args)
+
+
+def add_demo(command: Command) -> None:
+    d = command("demo", "server + the STL Pioneer over Zenoh on a bundled world, with a picture")
+    d.add_argument("--world", help="world file (none given: worlds/s1.world)")
+    d.add_argument("--genome", help=GENOME_HELP)
+    d.add_argument("--mode", default="idiotypic", help="idiotypic, rl, single or random")
+    d.add_argument("--steps", type=int, default=0, help="stop after this many cycles (0: episode)")
+    d.add_argument("--seed", type=int, default=1, help="seed of the world and the controller")
+    d.add_argument("-o", "--output", default="demo-trail.png", help="the trail picture (PNG)")
+    d.add_argument(
+        "--record", metavar="FILE.rrd", help="also a Rerun recording of the world and the mind"
+    )
+    d.set_defaults(func=cmd_demo)
+
+
+def cmd_evolve(args: argparse.Namespace) -> int:
+    from . import evolve
+
+    return evolve.main(args)
+
+
+def add_evolve(command: Command) -> None:
+    e = command("evolve", "the LTL phase: evolve e-puck behaviour sets (a GA)")
+    e.add_argument(
+        "--world",
+        nargs="+",
+        help="the training worlds; every robot runs in each (none given: worlds/training.world "
+        "worlds/training-mirror.world)",
+    )
+    e.add_argument("--populations", type=int, default=5, help="n, populations (one set each)")
+    e.add_argument("--size", type=int, default=10, help="x, robots per population")
+    e.add_argument("--mutation", type=float, default=0.05, help="per-attribute mutation rate")
+    e.add_argument("--seed", type=int, default=0, help="seed of every random choice")
+    e.add_argument("--out", default="epuck-evolved.txt", help="the genetic sequence file")
+    e.add_argument(
+        "--force",
+        action="store_true",
+        help="evolve again even if --out holds this evolution's finished result, or another's",
+    )
+    add_run_options(e)
+    e.set_defaults(func=cmd_evolve)

@@ -1,0 +1,1 @@
+"""The transfer experiment and its statistics, the suite, the diagnostics, the calibration."""

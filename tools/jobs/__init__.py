@@ -1,0 +1,1 @@
+"""Job execution: where many runs go, ``zenstage serve`` subprocesses, progress lines."""

@@ -1,0 +1,1 @@
+"""Watching a run: the Rerun view, MCAP recordings and their replay."""

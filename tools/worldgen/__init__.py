@@ -1,0 +1,1 @@
+"""World generators: the derived worlds and the maze and arena families."""
