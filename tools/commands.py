@@ -314,7 +314,13 @@ def add_evolve(command: Command) -> None:
         "--world",
         nargs="+",
         help="the training worlds; every robot runs in each (none given: worlds/training.world "
-        "worlds/training-mirror.world)",
+        "worlds/training-mirror.world worlds/training-open.world)",
+    )
+    e.add_argument(
+        "--start",
+        metavar="GENOME",
+        help="grow population k from set k of this genetic sequence file (the set, mutants of "
+        "it, random robots) instead of random robots alone",
     )
     e.add_argument("--populations", type=int, default=5, help="n, populations (one set each)")
     e.add_argument("--size", type=int, default=10, help="x, robots per population")

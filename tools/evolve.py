@@ -32,6 +32,7 @@ from .common import (
     EXIT_INTERRUPTED,
     EXIT_USER_ERROR,
     UserError,
+    file_digest,
     params_digest,
     resolve_world,
     version,
@@ -64,6 +65,8 @@ def command_line(s: Settings, out: Path) -> str:
     ]
     if s.params:
         args += ["--params", s.params]
+    if s.start:
+        args += ["--start", s.start]
     return shlex.join(args)
 
 
@@ -75,7 +78,7 @@ FINGERPRINT_TAG = "fingerprint: "
 def fingerprint(s: Settings) -> dict:
     """What determines an evolution's result, by content (the same world by another path is
     the same evolution): the file header keeps it, so a rerun knows it is done."""
-    return {
+    fp = {
         "worlds": [world_digest(w) for w in s.worlds],
         "populations": s.populations,
         "size": s.size,
@@ -84,6 +87,9 @@ def fingerprint(s: Settings) -> dict:
         "params": params_digest(s.params, LTL_UNREAD),
         "version": version(),
     }
+    if s.start:  # only then, so a file evolved from random robots keeps its fingerprint
+        fp["start"] = file_digest(s.start)
+    return fp
 
 
 def read_fingerprint(path: Path) -> dict | None:
@@ -221,7 +227,18 @@ def settings_from(args: argparse.Namespace) -> Settings:
     if args.workers is not None and args.workers < 1:
         raise EvolveError(f"--workers must be >= 1, got {args.workers}")
     worlds = tuple(resolve_world(w) for w in (args.world or DEFAULT_WORLDS))
-    return Settings(worlds, args.populations, args.size, args.mutation, args.seed, args.params)
+    start = getattr(args, "start", None)
+    if start is not None:
+        out = Path(args.out).resolve()
+        if Path(start).resolve() == out:
+            raise EvolveError(f"--start {start} is --out: copy the set file to start from first")
+        try:
+            genome_mod.read(start, params_mod.load(args.params))  # a bad file: one line, now
+        except genome_mod.GenomeError as e:
+            raise EvolveError(f"--start: {e}") from None
+    return Settings(
+        worlds, args.populations, args.size, args.mutation, args.seed, args.params, start
+    )
 
 
 def _check_world(world: str) -> None:

@@ -44,7 +44,7 @@ def load_checkpoint(path: Path, s: Settings) -> list[Population] | None:
                 f"{path}: checkpoint version {data.get('version')}, expected "
                 f"{CHECKPOINT_VERSION}; delete it to start again"
             )
-        saved = data["settings"]
+        saved = {"start": None, **data["settings"]}  # a checkpoint from before --start
         if saved != s.as_dict():
             diff = ", ".join(
                 f"{k} {saved.get(k)!r} (now {v!r})"

@@ -307,6 +307,8 @@ class Settings:
     mutation: float
     seed: int
     params: str | None
+    #: a genetic sequence file whose sets start the populations (``--start``), or None: random
+    start: str | None = None
 
     def as_dict(self) -> dict:
         d = dict(self.__dict__)
@@ -320,11 +322,33 @@ def eval_seed(seed: int, population: int, generation: int, robot: int) -> int:
     return int(ss.generate_state(1, np.uint32)[0])
 
 
+def seeded_robots(
+    start: genome_mod.BehaviourSet, size: int, rate: float, rng: np.random.Generator, p
+) -> list[Robot]:
+    """Generation 0 grown from an evolved set (``--start``, chosen): the set as it is, mutants
+    of it (each attribute redrawn with probability ``rate``) up to half the population, and
+    random robots for the rest, so crossover can bring in behaviours the set never had (an
+    open-room search) while the set's room skills stay within reach."""
+    lim = genome_mod.limits(p)
+    own = list(start.behaviours)
+    robots = [Robot(own)]
+    robots += [Robot(mutate(own, rate, rng, lim)) for _ in range(max(size // 2 - 1, 0))]
+    robots += [random_robot(rng, p) for _ in range(size - len(robots))]
+    return robots[:size]
+
+
 def initial_populations(s: Settings, p: params_mod.Params) -> list[Population]:
+    """Generation 0 of every population: random robots, or, with ``s.start``, population k
+    grown from that file's set k (k modulo its number of sets)."""
+    sets = genome_mod.read(s.start, p).sets if s.start else None
     pops = []
     for k in range(s.populations):
         rng = np.random.default_rng(np.random.SeedSequence([s.seed, k, 0x47A]))
-        pops.append(Population(k, rng, [random_robot(rng, p) for _ in range(s.size)]))
+        if sets:
+            robots = seeded_robots(sets[k % len(sets)], s.size, s.mutation, rng, p)
+        else:
+            robots = [random_robot(rng, p) for _ in range(s.size)]
+        pops.append(Population(k, rng, robots))
     return pops
 
 
