@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import os
 import signal
@@ -367,6 +368,65 @@ def test_unreachable_scheduler_is_one_line(tmp_path, short_params):
     pytest.importorskip("distributed")
     r = _evolve(tmp_path / "x.txt", short_params, "--scheduler", "tcp://127.0.0.1:9", timeout=90)
     assert r.returncode == 2 and "cannot reach the scheduler" in r.stderr
+
+
+# -- --start: populations grown from an evolved genome --------------------------------------
+ROOMS = ROOT / "genomes" / "epuck-rooms.txt"
+
+
+def test_a_started_population_holds_its_set_mutants_of_it_and_random_robots():
+    p = params_mod.defaults()
+    s = ga.Settings((TRAINING,), 3, 10, 0.05, 4, None, str(ROOMS))
+    sets = genome_mod.read(ROOMS, p).sets
+    pops = ga.initial_populations(s, p)
+    robots = [q.robots for q in pops]
+    assert robots == [q.robots for q in ga.initial_populations(s, p)]  # from the seed alone
+    for q in pops:
+        own = list(sets[q.index].behaviours)
+        shared = [sum(a == b for a, b in zip(r.behaviours, own, strict=True)) for r in q.robots]
+        assert q.robots[0].behaviours == own and len(q.robots) == 10
+        # mutants at 5% per attribute keep most behaviours; random robots share almost none
+        assert all(n >= 4 for n in shared[1:5]) and all(n <= 2 for n in shared[5:])
+    random_start = ga.initial_populations(dataclasses.replace(s, start=None), p)
+    assert random_start[0].robots[0].behaviours != pops[0].robots[0].behaviours
+
+
+def test_a_checkpoint_from_before_start_resumes(tmp_path):
+    p = params_mod.defaults()
+    s = ga.Settings((TRAINING,), 2, 4, 0.05, 9, None)
+    ckpt = tmp_path / "g.txt.checkpoint"
+    checkpoint.save_checkpoint(ckpt, s, ga.initial_populations(s, p))
+    data = json.loads(ckpt.read_text())
+    del data["settings"]["start"]  # as written before --start existed
+    ckpt.write_text(json.dumps(data))
+    loaded = checkpoint.load_checkpoint(ckpt, s)
+    assert [q.robots for q in loaded] == [q.robots for q in ga.initial_populations(s, p)]
+    with pytest.raises(common.UserError, match="start None"):
+        checkpoint.load_checkpoint(ckpt, dataclasses.replace(s, start=str(ROOMS)))
+
+
+@pytest.mark.slow
+def test_start_is_in_the_header_and_a_bad_start_is_one_line(tmp_path, short_params):
+    out = tmp_path / "g.txt"
+    r = _evolve(out, short_params, "--workers", "1", "--start", str(ROOMS))
+    assert r.returncode == 0, r.stderr
+    text = out.read_text()
+    assert f"--start {ROOMS}" in text and '"start": "' in text
+    # the same evolution is done; from random robots it is another one
+    again = _evolve(out, short_params, "--start", str(ROOMS))
+    assert again.returncode == 0 and "is done" in again.stderr
+    other = _evolve(out, short_params)
+    assert other.returncode == 2 and "holds another evolution" in other.stderr
+    bad = tmp_path / "bad.txt"
+    bad.write_text("set 0 1.0 0\n0 9 1 1 1 1 1 1 50\n")
+    for start, message in [
+        (str(tmp_path / "none.txt"), "none.txt: no such file"),
+        (str(bad), "bad.txt:2"),
+        (str(out), "is --out"),
+    ]:
+        r = _evolve(out, short_params, "--start", start, "--force")
+        assert r.returncode == 2 and message in r.stderr, r.stderr
+        assert r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
 
 
 # -- the shipped genome ----------------------------------------------------------------------

@@ -116,7 +116,8 @@ def check_output(out: Path, fp: dict) -> bool:
         raise EvolveError(
             f"--out {out} exists and is not a finished zenstage evolution; --force overwrites it"
         )
-    diff = [f"{k} {old.get(k)!r} (now {v!r})" for k, v in fp.items() if old.get(k) != v]
+    keys = [*fp, *(k for k in old if k not in fp)]  # a start the file had and the run has not
+    diff = [f"{k} {old.get(k)!r} (now {fp.get(k)!r})" for k in keys if old.get(k) != fp.get(k)]
     if diff:
         raise EvolveError(
             f"--out {out} holds another evolution ({', '.join(diff)}); --force overwrites it, "
