@@ -374,7 +374,7 @@ def test_unreachable_scheduler_is_one_line(tmp_path, short_params):
 ROOMS = ROOT / "genomes" / "epuck-rooms.txt"
 
 
-def test_a_started_population_holds_its_set_mutants_of_it_and_random_robots():
+def test_a_started_population_holds_its_set_and_variants_with_a_new_search():
     p = params_mod.defaults()
     s = ga.Settings((TRAINING,), 3, 10, 0.05, 4, None, str(ROOMS))
     sets = genome_mod.read(ROOMS, p).sets
@@ -383,10 +383,15 @@ def test_a_started_population_holds_its_set_mutants_of_it_and_random_robots():
     assert robots == [q.robots for q in ga.initial_populations(s, p)]  # from the seed alone
     for q in pops:
         own = list(sets[q.index].behaviours)
-        shared = [sum(a == b for a, b in zip(r.behaviours, own, strict=True)) for r in q.robots]
         assert q.robots[0].behaviours == own and len(q.robots) == 10
-        # mutants at 5% per attribute keep most behaviours; random robots share almost none
-        assert all(n >= 4 for n in shared[1:5]) and all(n <= 2 for n in shared[5:])
+        for r in q.robots[1:]:
+            # the "target unseen" behaviour drawn anew; the rest mutated at 5% per attribute
+            assert r.behaviours[0] != own[0] and r.behaviours[0].antigen == 0
+            assert r.behaviours[0].score == p.ltl.initial_score
+        shared = [sum(a == b for a, b in zip(r.behaviours, own, strict=True)) for r in q.robots]
+        assert np.mean(shared[1:]) >= 4  # of 7: each kept with probability 0.95^7 = 0.7
+    exact = ga.initial_populations(dataclasses.replace(s, mutation=0.0), p)
+    assert all(r.behaviours[1:] == list(sets[0].behaviours[1:]) for r in exact[0].robots)
     random_start = ga.initial_populations(dataclasses.replace(s, start=None), p)
     assert random_start[0].robots[0].behaviours != pops[0].robots[0].behaviours
 

@@ -319,8 +319,8 @@ def add_evolve(command: Command) -> None:
     e.add_argument(
         "--start",
         metavar="GENOME",
-        help="grow population k from set k of this genetic sequence file (the set, mutants of "
-        "it, random robots) instead of random robots alone",
+        help="grow population k from set k of this genetic sequence file (the set, and variants "
+        "with a new 'target unseen' behaviour) instead of random robots",
     )
     e.add_argument("--populations", type=int, default=5, help="n, populations (one set each)")
     e.add_argument("--size", type=int, default=10, help="x, robots per population")

@@ -15,6 +15,7 @@ import numpy as np
 
 from ..stl import genome as genome_mod
 from ..stl import params as params_mod
+from ..stl.antigens import TARGET_UNSEEN
 from ..stl.genome import FIELDS, Behaviour
 from ..stl.network import relative_fitness
 
@@ -325,16 +326,22 @@ def eval_seed(seed: int, population: int, generation: int, robot: int) -> int:
 def seeded_robots(
     start: genome_mod.BehaviourSet, size: int, rate: float, rng: np.random.Generator, p
 ) -> list[Robot]:
-    """Generation 0 grown from an evolved set (``--start``, chosen): the set as it is, mutants
-    of it (each attribute redrawn with probability ``rate``) up to half the population, and
-    random robots for the rest, so crossover can bring in behaviours the set never had (an
-    open-room search) while the set's room skills stay within reach."""
+    """Generation 0 grown from an evolved set (``--start``, chosen): the set as it is, and
+    ``size - 1`` variants of it whose "target unseen" behaviour is drawn anew (score
+    ``[ltl] initial_score``), each attribute of the others redrawn with probability ``rate``.
+
+    Issue 23's diagnosis: the rooms' sets answer "target unseen" with a tight circle, which in
+    a room soon meets a wall or a marker and in the open room meets nothing; their other
+    behaviours (obstacles, the target in view) serve in both. So the search starts where the
+    fault is, while the room skills the set was certified for stay in every robot.
+    """
     lim = genome_mod.limits(p)
     own = list(start.behaviours)
     robots = [Robot(own)]
-    robots += [Robot(mutate(own, rate, rng, lim)) for _ in range(max(size // 2 - 1, 0))]
-    robots += [random_robot(rng, p) for _ in range(size - len(robots))]
-    return robots[:size]
+    for _ in range(size - 1):
+        fresh = genome_mod.random_behaviour(TARGET_UNSEEN, rng, p, p.ltl.initial_score)
+        robots.append(Robot([fresh, *mutate(own[1:], rate, rng, lim)]))
+    return robots
 
 
 def initial_populations(s: Settings, p: params_mod.Params) -> list[Population]:
