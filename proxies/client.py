@@ -87,7 +87,7 @@ class PlayerClient:
             )
         self.transport = transport
         #: a transport that queues what arrives (Zenoh's) is read by Read in its own thread
-        self._pump = getattr(transport, "pump", None)
+        self._pump = transport.pump if transport.queues else None
         self.host, self.port = host, port
         transport.open(self.client_id, self._inbox.deliver)
         info = wire.unpack(
@@ -302,8 +302,7 @@ class PlayerClient:
         sync = mode == PLAYER_DATAMODE_PULL
         if sync == self.sync:
             return
-        set_sync = getattr(self.transport, "set_sync", None)
-        if set_sync is None:
+        if not self.transport.passive:
             raise PlayerError(
                 "PlayerClient::SetDataMode", f"{self.transport.endpoint} is lockstep only"
             )
@@ -311,7 +310,7 @@ class PlayerClient:
             for key, payload in self._pending.items():  # a passive client's commands go now
                 self.transport.command(key, payload)
             self._pending.clear()
-        set_sync(self.robot, sync)
+        self.transport.set_sync(self.robot, sync)
         self.sync = sync
 
     def GetDataMode(self) -> int:
@@ -322,14 +321,13 @@ class PlayerClient:
     ) -> None:
         """Player's replace rule. zenstage keeps only the newest data of every device, which
         is what ``SetReplaceRule(True, PLAYER_MSGTYPE_DATA)`` asks for; the rule is accepted
-        for any message type and kept (``GetReplaceRule``), and a request not to replace is
-        refused, since nothing queues old data here."""
+        for any message type (and changes nothing), and a request not to replace is refused,
+        since nothing queues old data here."""
         if not replace:
             raise PlayerError(
                 "PlayerClient::SetReplaceRule",
                 "zenstage always keeps only the newest data of each device (replace is true)",
             )
-        self._replace_rule = (bool(replace), int(type), int(subtype), int(interf))
 
     def SetRequestTimeout(self, seconds: float) -> None:
         self._request_timeout = float(seconds)

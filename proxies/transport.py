@@ -7,7 +7,8 @@ Two transports implement :class:`Transport`: ``proxies/zenoh_transport.py`` (the
 
 from __future__ import annotations
 
-from typing import Protocol
+from collections.abc import Callable
+from typing import Protocol, runtime_checkable
 
 
 class PlayerError(Exception):
@@ -27,16 +28,53 @@ class PlayerError(Exception):
         return self.code
 
 
+@runtime_checkable
 class Transport(Protocol):
-    """What a PlayerClient needs from the wire; see ZenohTransport and InProcessTransport."""
+    """What a PlayerClient needs from the wire; see ZenohTransport and InProcessTransport.
 
-    prefix: str
-    endpoint: str
+    Every transport implements every method (a no-op where it means nothing);
+    ``tests/test_seams.py`` checks both against this.
+    """
 
-    def open(self, client_id: str, deliver) -> None: ...
-    def subscribe(self, robot: str, sync: bool) -> None: ...
-    def request(self, key: str, payload: bytes, timeout: float) -> bytes: ...
-    def command(self, key: str, payload: bytes) -> None: ...
-    def ready(self, tick: int, cmds: list[tuple[str, bytes]]) -> None: ...
-    def server_alive(self) -> bool: ...
+    prefix: str  # the server's key prefix (its world's name unless given)
+    endpoint: str  # where the server is, for messages
+    #: True: what arrives waits in a queue until :meth:`pump` delivers it, in the reading
+    #: thread (Zenoh's bundles); False: ``deliver`` is called as data comes (in-process: within
+    #: :meth:`ready`), so ``pump`` has nothing to do and a reader waits to be notified
+    queues: bool
+    #: False: every client is lockstep, and ``set_sync(robot, False)`` refuses (in-process)
+    passive: bool
+
+    def open(self, client_id: str, deliver: Callable[[str, bytes], None]) -> None:
+        """Reach the server; ``deliver(key, payload)`` takes every message that comes."""
+        ...
+
+    def subscribe(self, robot: str, sync: bool) -> None:
+        """Take ``robot``'s data from now on, as a lockstep (``sync``) or a passive client."""
+        ...
+
+    def set_sync(self, robot: str, sync: bool) -> None:
+        """Become a lockstep (``sync``) or a passive client (Player's data modes)."""
+        ...
+
+    def request(self, key: str, payload: bytes, timeout: float) -> bytes:
+        """A request's answer (raises PlayerError)."""
+        ...
+
+    def command(self, key: str, payload: bytes) -> None:
+        """Send a command now (a passive client's; a lockstep one's go with :meth:`ready`)."""
+        ...
+
+    def ready(self, tick: int, cmds: list[tuple[str, bytes]]) -> None:
+        """This client is done with step ``tick``; ``cmds`` are its commands for the next."""
+        ...
+
+    def pump(self, timeout: float) -> None:
+        """Deliver what is queued, first waiting up to about ``timeout`` s for something."""
+        ...
+
+    def server_alive(self) -> bool:
+        """Whether the server is still there."""
+        ...
+
     def close(self) -> None: ...

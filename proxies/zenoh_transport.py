@@ -54,12 +54,26 @@ def _close_all() -> None:
         t.close()
 
 
-# threading's pre-join exit hook (what concurrent.futures uses); atexit runs too late.
-getattr(threading, "_register_atexit", atexit.register)(_close_all)
+def before_threads_join(fn) -> None:
+    """Have ``fn`` run at exit before Python joins its non-daemon threads (atexit runs after,
+    too late for zenoh's). threading's own hook for that, ``threading._register_atexit`` (what
+    concurrent.futures uses), is private, so it is kept here alone, and
+    ``tests/test_private_apis.py`` fails if a Python drops it; atexit then."""
+    try:
+        register = threading._register_atexit
+    except AttributeError:  # pragma: no cover - another Python
+        register = atexit.register
+    register(fn)
+
+
+before_threads_join(_close_all)
 
 
 class ZenohTransport:
     """Finds the server at ``endpoint`` (retrying for ``timeout`` s) and talks to it."""
+
+    queues = True  # the robot's bundles wait in a ring until pump() delivers them
+    passive = True  # set_sync(robot, False) makes a passive client
 
     def __init__(
         self, endpoint: str, timeout: float, name: str | None = None, config: str | None = None

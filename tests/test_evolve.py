@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import json
 import math
@@ -22,12 +23,15 @@ from zenstage.client.stl import params as params_mod
 from zenstage.client.stl.genome import Behaviour
 from zenstage.server.sim import world as world_mod
 from zenstage.tools import common
+from zenstage.tools import evolve as evolve_cmd
 
 TRAINING = str(WORLDS / "training.world")
 OPEN = str(WORLDS / "training-open.world")
 #: A short evaluation limit keeps the small evolutions of these tests to seconds.
 SHORT = "[ltl]\ntime_limit_s = 40.0\nmax_generations = 3\n"
-SMALL = ["--populations", "2", "--size", "4", "--mutation", "0.05", "--seed", "3"]
+#: One world keeps the small evolutions short (the three-world default has a test of its own).
+SMALL = ["--world", TRAINING, "--populations", "2", "--size", "4", "--mutation", "0.05"]
+SMALL += ["--seed", "3"]
 
 
 @pytest.fixture
@@ -286,7 +290,7 @@ def test_ctrl_c_before_the_first_generation_is_one_line(tmp_path, short_params):
     # a first generation of 24 evaluations (--size 12, a second or more each): once the bar shows
     # one done, the evolution is running (past start-up and the bar's) and its first
     # checkpoint is many evaluations away, however loaded the machine
-    cmd = [*ZENSTAGE, "evolve", *SMALL, "--size", "12", "--params", short_params]
+    cmd = [*ZENSTAGE, "evolve", *SMALL[2:], "--size", "12", "--params", short_params]  # 3 worlds
     cmd += ["--out", str(out)]
     proc = subprocess.Popen(
         [*cmd, "--workers", "2"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True
@@ -531,3 +535,13 @@ def test_an_evaluation_in_the_open_room_repeats_from_its_seed(short_params):
     a, b = evaluation.evaluate(dict(task)), evaluation.evaluate(dict(task))
     assert a == b and a["runs"][0]["world"] == "training-open.world"
     assert 0.0 <= a["progress"] <= 1.0
+
+
+def test_evolve_runs_every_robot_in_the_rooms_their_mirror_and_the_open_room():
+    names = [Path(w).name for w in evolve.DEFAULT_WORLDS]
+    assert names == ["training.world", "training-mirror.world", "training-open.world"]
+    args = argparse.Namespace(
+        world=None, populations=2, size=4, mutation=0.05, seed=3, params=None, workers=None,
+        out="x.txt",
+    )  # fmt: skip
+    assert [Path(w).name for w in evolve_cmd.settings_from(args).worlds] == names

@@ -109,12 +109,9 @@ def test_the_compiled_painter_paints_the_numpy_painters_images():
         poses[:, 2] = rng.uniform(-np.pi, np.pi, len(poses))
         w.caster.update(poses)
         fast.update(poses)
-        plan = cams.plan  # the numpy caster's fused plan; the compiled one casts plainly
         cams.update(w.caster, poses)
         ref = [im.copy() for im in cams.images]
-        cams.plan = None
         cams.update(fast, poses)
-        cams.plan = plan
         for a, b in zip(ref, cams.images, strict=True):
             assert np.array_equal(a, b)
             painted += int((a != cams._background[0]).any())

@@ -1,9 +1,8 @@
-"""The camera painter compiled: the numpy painter's image (``models/camera.py``), hit by hit.
+"""The camera painter compiled: the reference's image (``raycast.RayCaster.paint``), hit by hit.
 
-Used with the compiled caster (``fastcast.py``); the numpy painter stays the reference. The
-same arithmetic in the same order (the depth's cosine comes in precomputed by numpy), so the
-images are the same bytes: a hit paints the rows of its span that no nearer hit of the same
-column has painted.
+``CompiledCaster.paint`` calls it. The same arithmetic in the same order (``rays.CameraView``;
+the depth's cosine comes in precomputed by numpy), so the images are the same bytes: a hit
+paints the rows of its span that no nearer hit of the same column has painted.
 """
 
 from __future__ import annotations

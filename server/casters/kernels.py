@@ -3,8 +3,20 @@
 ``bin_segments`` bins segments into a uniform grid (CSR), ``place_edges`` moves the robot
 outlines, and ``cast_first`` / ``cast_first_parallel`` / ``cast_all`` walk each ray through the
 static grid and the robots' grid (Amanatides and Woo), testing each segment with the
-reference's intersection formula. The per-ray helpers are inlined (``inline="always"``): a call
-that passes two dozen arrays took about 40% of a 128-ray cast.
+reference's intersection formula: they allocate the answers, and the loops over the rays
+(``_first_hits``, ``_every_hit``) run without reference counting (:data:`NO_REFCOUNTS`). They
+take two plain tuples (numba reads a plain tuple's type in C; a NamedTuple costs about 5 us
+more a call):
+
+- ``rays``: ``(ox, oy, angle, length, z, slot, kind)``, arrays of one length;
+- ``scene``: ``(static grid, moving grid, filter, stamp)``, where a grid is ``(edges (S, 4),
+  base, box (x0, y0, cell, nx, ny), start (nx*ny+1,), items)`` (segments binned in cells,
+  CSR; ``base`` the global index of ``edges[0]``), the filter is ``(visible (kinds, S), slot,
+  zmin, zmax, any_height (kinds,))`` by global index, and ``stamp`` (S,) marks the segments a
+  ray has tested.
+
+The per-ray helpers are inlined (``inline="always"``): a call that passes two dozen arrays
+took about 40% of a 128-ray cast.
 """
 
 from __future__ import annotations
@@ -15,6 +27,11 @@ import numpy as np
 from numba import njit, prange
 
 _EPS = 1e-12
+#: numba's option (private, ``_nrt``) for a kernel that allocates nothing: no reference
+#: counting. Unpacking a scene's arrays counts references on each, and a count in every ray's
+#: walk took half of a cast (20,000 rays in Stage's simple.world: 15 -> 7 ms on one thread).
+#: ``tests/test_casters.py`` fails loudly if numba stops honouring it.
+NO_REFCOUNTS = {"_nrt": False}
 
 
 @njit(cache=True)
@@ -66,31 +83,39 @@ def place_edges(templates, tslot, poses, out):
 
 
 @njit(cache=True, inline="always")
+def _slab(o, d, lo, hi, t0, t1):
+    """[t0, t1] narrowed to where o + t d lies in [lo, hi] (one axis); t0 > t1 when nowhere."""
+    if abs(d) < 1e-300:
+        if o < lo or o > hi:
+            return 1.0, 0.0
+        return t0, t1
+    a, b = (lo - o) / d, (hi - o) / d
+    if a > b:
+        a, b = b, a
+    return max(t0, a), min(t1, b)
+
+
+@njit(cache=True, inline="always")
 def _clip(ox, oy, dx, dy, length, x0, y0, x1, y1):
     """The part [t0, t1] of a ray inside a box; t0 > t1 when it misses."""
-    t0, t1 = 0.0, length
-    if abs(dx) < 1e-300:
-        if ox < x0 or ox > x1:
-            return 1.0, 0.0
-    else:
-        a, b = (x0 - ox) / dx, (x1 - ox) / dx
-        if a > b:
-            a, b = b, a
-        t0, t1 = max(t0, a), min(t1, b)
-    if abs(dy) < 1e-300:
-        if oy < y0 or oy > y1:
-            return 1.0, 0.0
-    else:
-        a, b = (y0 - oy) / dy, (y1 - oy) / dy
-        if a > b:
-            a, b = b, a
-        t0, t1 = max(t0, a), min(t1, b)
-    return t0, t1
+    t0, t1 = _slab(ox, dx, x0, x1, 0.0, length)
+    return _slab(oy, dy, y0, y1, t0, t1)
+
+
+@njit(cache=True, inline="always")
+def _axis(o, d, lo, i, cell):
+    """Amanatides and Woo along one axis, the ray in cell ``i``: (step, t of the next cell
+    boundary, t across one cell)."""
+    if d > 0:
+        return 1, (lo + (i + 1) * cell - o) / d, cell / abs(d)
+    if d < 0:
+        return -1, (lo + i * cell - o) / d, cell / abs(d)
+    return -1, np.inf, np.inf
 
 
 @njit(cache=True, inline="always")
 def _hit(ox, oy, dx, dy, length, e):
-    """The reference's intersection (raycast.RayCaster._intersect): distance, or inf."""
+    """The reference's intersection (``raycast.distances``) for one pair: distance, or inf."""
     ex, ey = e[2] - e[0], e[3] - e[1]
     den = dx * ey - dy * ex
     if not abs(den) > _EPS:
@@ -104,15 +129,24 @@ def _hit(ox, oy, dx, dy, length, e):
 
 
 @njit(cache=True, inline="always")
-def _walk(r, ox, oy, dx, dy, length, z, slot, kind, edges, base, vis, sslot, zmin, zmax,
-          anyz, grid, start, items, stamp, mode, best, best_s, hits_t, hits_s, nh):  # fmt: skip
-    """One ray through one grid.
+def _ray(r, rays):
+    """Ray ``r`` of a ray tuple as scalars: (ox, oy, dx, dy, z, slot, kind)."""
+    ox, oy, ang, _, z, slot, kind = rays
+    return (ox[r], oy[r], math.cos(ang[r]), math.sin(ang[r]), z[r], slot[r], kind[r])
+
+
+@njit(cache=True, inline="always")
+def _walk(r, ray, length, grid, filt, stamp, mode, best, best_s, hits_t, hits_s, nh):
+    """One ray (``_ray``) through one grid, up to ``length``.
 
     mode 0: the nearest hit (updates and returns best, best_s; stops once it lies before the
     next cell); 1: count the hits (nh += 1 each); 2: write them to hits_t/hits_s from nh on.
     Each segment is tested once per ray (``stamp``). Returns (best, best_s, nh).
     """
-    x0, y0, cell, nx, ny = grid[0], grid[1], grid[2], int(grid[3]), int(grid[4])
+    ox, oy, dx, dy, z, slot, kind = ray
+    edges, base, box, start, items = grid
+    vis, sslot, zmin, zmax, anyz = filt
+    x0, y0, cell, nx, ny = box[0], box[1], box[2], int(box[3]), int(box[4])
     if nx == 0:
         return best, best_s, nh
     t0, t1 = _clip(ox, oy, dx, dy, length, x0, y0, x0 + nx * cell, y0 + ny * cell)
@@ -121,22 +155,8 @@ def _walk(r, ox, oy, dx, dy, length, z, slot, kind, edges, base, vis, sslot, zmi
     px, py = ox + dx * t0, oy + dy * t0
     i = max(0, min(nx - 1, int(math.floor((px - x0) / cell))))
     j = max(0, min(ny - 1, int(math.floor((py - y0) / cell))))
-    step_i = 1 if dx > 0 else -1
-    step_j = 1 if dy > 0 else -1
-    if dx > 0:
-        tmax_x = (x0 + (i + 1) * cell - ox) / dx
-    elif dx < 0:
-        tmax_x = (x0 + i * cell - ox) / dx
-    else:
-        tmax_x = np.inf
-    if dy > 0:
-        tmax_y = (y0 + (j + 1) * cell - oy) / dy
-    elif dy < 0:
-        tmax_y = (y0 + j * cell - oy) / dy
-    else:
-        tmax_y = np.inf
-    tdx = cell / abs(dx) if dx != 0 else np.inf
-    tdy = cell / abs(dy) if dy != 0 else np.inf
+    step_i, tmax_x, tdx = _axis(ox, dx, x0, i, cell)
+    step_j, tmax_y, tdy = _axis(oy, dy, y0, j, cell)
     az = anyz[kind]
     while True:
         k = j * nx + i
@@ -146,6 +166,7 @@ def _walk(r, ox, oy, dx, dy, length, z, slot, kind, edges, base, vis, sslot, zmi
                 if stamp[g] == r:
                     continue
                 stamp[g] = r
+            # what the ray may see: its kind's segments, not its own robot's, at its height
             if not vis[kind, g]:
                 continue
             if sslot[g] >= 0 and sslot[g] == slot:
@@ -179,110 +200,84 @@ def _walk(r, ox, oy, dx, dy, length, z, slot, kind, edges, base, vis, sslot, zmi
     return best, best_s, nh
 
 
-@njit(cache=True, inline="always")
-def _first_one(r, ox, oy, ang, length, z, slot, kind, s_edges, vis, sslot, zmin, zmax, anyz,
-               sg, s_start, s_items, m_edges, m_base, mg, m_start, m_items, stamp, dummy_t,
-               dummy_s):  # fmt: skip
-    """The nearest hit of ray ``r``: (distance, global segment index or -1)."""
-    dx, dy = math.cos(ang[r]), math.sin(ang[r])
-    best, best_s, _ = _walk(
-        r, ox[r], oy[r], dx, dy, length[r], z[r], slot[r], kind[r], s_edges, 0, vis,
-        sslot, zmin, zmax, anyz, sg, s_start, s_items, stamp, 0, np.inf, -1, dummy_t,
-        dummy_s, 0,
-    )  # fmt: skip
-    # the moving outlines only matter up to the static hit: a farther one cannot win, and
-    # one at the same distance loses the tie (its global index is larger)
-    reach = min(length[r], best)
-    best, best_s, _ = _walk(
-        r, ox[r], oy[r], dx, dy, reach, z[r], slot[r], kind[r], m_edges, m_base, vis,
-        sslot, zmin, zmax, anyz, mg, m_start, m_items, stamp, 0, best, best_s, dummy_t,
-        dummy_s, 0,
-    )  # fmt: skip
-    if best_s >= 0:
-        return best, best_s
-    return length[r], -1
+@njit(cache=True, **NO_REFCOUNTS)
+def _first_hits(lo, hi, rays, scene, dist, seg, none_t, none_s):
+    """The nearest hits of rays lo..hi-1 into ``dist`` (length on a miss), ``seg`` (-1)."""
+    static, moving, filt, stamp = scene
+    for r in range(lo, hi):
+        ray, length = _ray(r, rays), rays[3][r]
+        best, best_s, _ = _walk(r, ray, length, static, filt, stamp, 0, np.inf, -1, none_t,
+                                none_s, 0)  # fmt: skip
+        # the moving outlines only matter up to the static hit: a farther one cannot win, and
+        # one at the same distance loses the tie (its global index is larger)
+        best, best_s, _ = _walk(r, ray, min(length, best), moving, filt, stamp, 0, best, best_s,
+                                none_t, none_s, 0)  # fmt: skip
+        dist[r], seg[r] = (best, best_s) if best_s >= 0 else (length, -1)
 
 
 @njit(cache=True)
-def cast_first(ox, oy, ang, length, z, slot, kind, s_edges, vis, sslot, zmin, zmax, anyz,
-                sg, s_start, s_items, m_edges, m_base, mg, m_start, m_items, stamp):  # fmt: skip
+def cast_first(rays, scene):
     """The nearest hit of every ray: (distance, global segment index or -1)."""
-    n = ox.shape[0]
-    dist = np.empty(n)
-    seg = np.empty(n, dtype=np.int64)
-    dummy_t = np.empty(0)
-    dummy_s = np.empty(0, dtype=np.int64)
-    for r in range(n):
-        dist[r], seg[r] = _first_one(
-            r, ox, oy, ang, length, z, slot, kind, s_edges, vis, sslot, zmin, zmax, anyz,
-            sg, s_start, s_items, m_edges, m_base, mg, m_start, m_items, stamp, dummy_t,
-            dummy_s,
-        )  # fmt: skip
+    n = rays[0].shape[0]
+    dist, seg = np.empty(n), np.empty(n, dtype=np.int64)
+    _first_hits(0, n, rays, scene, dist, seg, np.empty(0), np.empty(0, dtype=np.int64))
     return dist, seg
 
 
 @njit(cache=True, parallel=True)
-def cast_first_parallel(ox, oy, ang, length, z, slot, kind, s_edges, vis, sslot, zmin, zmax,
-                         anyz, sg, s_start, s_items, m_edges, m_base, mg, m_start, m_items,
-                         stamp):  # fmt: skip
-    """``cast_first`` over numba's threads, for big batches (rays are independent)."""
-    n = ox.shape[0]
-    dist = np.empty(n)
-    seg = np.empty(n, dtype=np.int64)
-    dummy_t = np.empty(0)
-    dummy_s = np.empty(0, dtype=np.int64)
-    for r in prange(n):
-        dist[r], seg[r] = _first_one(
-            r, ox, oy, ang, length, z, slot, kind, s_edges, vis, sslot, zmin, zmax, anyz,
-            sg, s_start, s_items, m_edges, m_base, mg, m_start, m_items, stamp, dummy_t,
-            dummy_s,
-        )  # fmt: skip
+def cast_first_parallel(rays, scene, blocks):
+    """``cast_first`` over numba's threads in ``blocks`` blocks of rays, for big batches.
+
+    A parallel loop takes no tuple of arrays in (numba 0.68: "scalar type Tuple(...) given for
+    non scalar argument"): the tuples come apart before it and go together again in each block.
+    """
+    n = rays[0].shape[0]
+    dist, seg = np.empty(n), np.empty(n, dtype=np.int64)
+    none_t, none_s = np.empty(0), np.empty(0, dtype=np.int64)
+    ox, oy, ang, length, z, slot, kind = rays
+    (s_e, s_b, s_box, s_start, s_items), (m_e, m_b, m_box, m_start, m_items), filt, stamp = scene
+    vis, sslot, zmin, zmax, anyz = filt
+    for b in prange(blocks):
+        static = (s_e, s_b, s_box, s_start, s_items)
+        moving = (m_e, m_b, m_box, m_start, m_items)
+        scene_b = (static, moving, (vis, sslot, zmin, zmax, anyz), stamp)
+        rays_b = (ox, oy, ang, length, z, slot, kind)
+        lo, hi = b * n // blocks, (b + 1) * n // blocks
+        _first_hits(lo, hi, rays_b, scene_b, dist, seg, none_t, none_s)
     return dist, seg
 
 
+@njit(cache=True, **NO_REFCOUNTS)
+def _every_hit(rays, scene, mode, off, hits_t, hits_s):
+    """Every hit of every ray, each segment once: mode 1 counts ray r's into ``off[r + 1]``,
+    mode 2 lists them in ``hits_t``/``hits_s`` from ``off[r]`` on (each pass its own stamps)."""
+    static, moving, filt, stamp = scene
+    n = off.shape[0] - 1
+    for r in range(n):
+        ray, length = _ray(r, rays), rays[3][r]
+        tag, nh = (r, 0) if mode == 1 else (n + r, off[r])
+        _, _, nh = _walk(tag, ray, length, static, filt, stamp, mode, np.inf, -1, hits_t, hits_s,
+                         nh)  # fmt: skip
+        _, _, nh = _walk(tag, ray, length, moving, filt, stamp, mode, np.inf, -1, hits_t, hits_s,
+                         nh)  # fmt: skip
+        if mode == 1:
+            off[r + 1] = nh
+
+
 @njit(cache=True)
-def cast_all(ox, oy, ang, length, z, slot, kind, s_edges, vis, sslot, zmin, zmax, anyz,
-              sg, s_start, s_items, m_edges, m_base, mg, m_start, m_items, stamp):  # fmt: skip
+def cast_all(rays, scene):
     """Every hit of every ray: (ray, segment, distance) sorted by ray, then distance, then
     segment (numpy's lexsort order). Two passes: count, then fill."""
-    n = ox.shape[0]
-    counts = np.zeros(n + 1, dtype=np.int64)
-    none_t = np.empty(0)
-    none_s = np.empty(0, dtype=np.int64)
+    n = rays[0].shape[0]
+    off = np.zeros(n + 1, dtype=np.int64)
+    _every_hit(rays, scene, 1, off, np.empty(0), np.empty(0, dtype=np.int64))
+    off = np.cumsum(off)
+    hits_t, hits_s = np.empty(off[n]), np.empty(off[n], dtype=np.int64)
+    _every_hit(rays, scene, 2, off, hits_t, hits_s)
+    ri = np.empty(off[n], dtype=np.int64)
     for r in range(n):
-        dx, dy = math.cos(ang[r]), math.sin(ang[r])
-        _, _, c = _walk(
-            r, ox[r], oy[r], dx, dy, length[r], z[r], slot[r], kind[r], s_edges, 0, vis,
-            sslot, zmin, zmax, anyz, sg, s_start, s_items, stamp, 1, np.inf, -1, none_t,
-            none_s, 0,
-        )  # fmt: skip
-        _, _, c = _walk(
-            r, ox[r], oy[r], dx, dy, length[r], z[r], slot[r], kind[r], m_edges, m_base, vis,
-            sslot, zmin, zmax, anyz, mg, m_start, m_items, stamp, 1, np.inf, -1, none_t,
-            none_s, c,
-        )  # fmt: skip
-        counts[r + 1] = c
-    off = np.cumsum(counts)
-    total = off[n]
-    hits_t = np.empty(total)
-    hits_s = np.empty(total, dtype=np.int64)
-    ri = np.empty(total, dtype=np.int64)
-    for r in range(n):
-        dx, dy = math.cos(ang[r]), math.sin(ang[r])
-        tag = n + r  # a stamp of its own for the second pass
-        _, _, nh = _walk(
-            tag, ox[r], oy[r], dx, dy, length[r], z[r], slot[r], kind[r], s_edges, 0, vis,
-            sslot, zmin, zmax, anyz, sg, s_start, s_items, stamp, 2, np.inf, -1, hits_t,
-            hits_s, off[r],
-        )  # fmt: skip
-        _walk(
-            tag, ox[r], oy[r], dx, dy, length[r], z[r], slot[r], kind[r], m_edges, m_base, vis,
-            sslot, zmin, zmax, anyz, mg, m_start, m_items, stamp, 2, np.inf, -1, hits_t,
-            hits_s, nh,
-        )  # fmt: skip
         lo, hi = off[r], off[r + 1]
-        for a in range(lo, hi):
-            ri[a] = r
+        ri[lo:hi] = r
         for a in range(lo + 1, hi):  # insertion sort by (t, seg): a few hits a ray
             tv, sv = hits_t[a], hits_s[a]
             b = a - 1

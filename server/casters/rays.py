@@ -1,14 +1,16 @@
-"""Rays and the segments they hit: the records every sensor and the ray caster share.
+"""Rays and the segments they hit: the records every sensor and the ray casters share.
 
 Ray kinds (what a ray can see), :class:`Segments` (obstacle outlines and who owns them),
-:class:`Rays`, :class:`Hits`, and the two helpers sensors use to lay out their rays:
-:func:`ray_fan` (Stage's sample angles) and :func:`place_rays` (robot frame -> world).
+:class:`Rays`, :class:`Hits`, :class:`CameraView` (what a camera painter needs), and the two
+helpers sensors use to lay out their rays: :func:`ray_fan` (Stage's sample angles) and
+:func:`place_rays` (robot frame -> world).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -94,7 +96,7 @@ class Rays:
     length: np.ndarray
     z: np.ndarray
     slot: np.ndarray  # the robot carrying the sensor (-1 static): its own body is invisible
-    kind: int | np.ndarray  # one kind for all rays, or one per ray (static_mask only)
+    kind: int | np.ndarray  # one kind for all rays, or one per ray
 
     def kind_array(self) -> np.ndarray:
         return np.broadcast_to(np.asarray(self.kind, dtype=np.int64), self.ox.shape)
@@ -106,6 +108,28 @@ class Hits:
 
     dist: np.ndarray
     seg: np.ndarray
+
+
+class CameraView(NamedTuple):
+    """What painting one camera's image needs besides its hits (``Caster.paint``).
+
+    A hit at distance t of ray r, on a segment spanning heights zmin..zmax, lies at depth
+    ``max(t * cos[r], 1e-6)`` and covers the image rows ``ceil(top - 0.5) .. floor(bot - 0.5)``
+    of column ``column[r]``, where ``top = H/2 - fv * ((zmax - z[r]) / depth - tilt)`` and
+    ``bot`` likewise with zmin; hits nearer than ``range_min`` are not seen.
+    """
+
+    fv: float  # focal length in rows: (H / 2) / tan(vfov / 2)
+    tilt: float  # tan(tilt)
+    range_min: float  # m
+    cos: np.ndarray  # (R,) cosine of each ray's angle off the optical axis
+    z: np.ndarray  # (R,) each ray's height (its camera's), m
+    column: np.ndarray  # (R,) each ray's image column (int64)
+
+
+def color_bytes(seg: Segments) -> np.ndarray:
+    """The segments' colours as (S, 3) uint8 RGB, what a camera paints."""
+    return np.round(seg.color[:, :3] * 255).astype(np.uint8)
 
 
 def ray_fan(fov: float, samples: int) -> np.ndarray:

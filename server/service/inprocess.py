@@ -22,6 +22,8 @@ class InProcessTransport:
     """Hand to ``PlayerClient(transport=InProcessTransport(world))``."""
 
     endpoint = "in-process"
+    queues = False  # ready() delivers the new step before it returns
+    passive = False  # its one client is lockstep: it is what steps the world
 
     def __init__(self, world: World, name: str | None = None) -> None:
         self.world = world
@@ -38,6 +40,11 @@ class InProcessTransport:
 
     def subscribe(self, robot: str, sync: bool) -> None:
         self._robot = robot
+
+    def set_sync(self, robot: str, sync: bool) -> None:
+        """Lockstep only: nothing else would step the world."""
+        if not sync:
+            raise PlayerError("PlayerClient::SetDataMode", f"{self.endpoint} is lockstep only")
 
     def request(self, key: str, payload: bytes, timeout: float) -> bytes:
         try:
@@ -67,6 +74,9 @@ class InProcessTransport:
         if ls.all_ready((CLIENT,)):
             ls.advance()
         self._publish()
+
+    def pump(self, timeout: float) -> None:
+        """Nothing queues here: ``ready`` has delivered the step already."""
 
     def _publish(self) -> None:
         if self._deliver is not None and self._robot is not None:

@@ -6,10 +6,11 @@ each of its models serves and which child entities it takes (a ranger's ``sensor
 builds models, and the device server devices, by walking this table; neither names a kind.
 
 Adding a sensor kind is a model file (``server/sim/models/X.py``: ``XModel``, ``load_X``,
-``XArray``), an interface handler (``server/service/interfaces/X.py``), a proxy
+``XArray``, a ``FirstHitArray`` or an ``AllHitsArray`` of ``models/array.py``), an interface
+handler (``server/service/interfaces/X.py``, an ``InterfaceHandler``), a proxy
 (``proxies/X.py``) and one line here, one in ``server/service/interfaces/__init__.py`` and one
-in ``proxies/__init__.py``.
-The bumper is the worked example.
+in ``proxies/__init__.py``. The bumper is the worked example; ``tests/test_seams.py`` checks
+every kind's array and handler against their protocols.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from .models.array import SensorArray
 from .models.blobfinder import BlobfinderArray, BlobfinderModel, load_blobfinder
 from .models.bumper import BumperArray, BumperModel, load_bumper
 from .models.camera import CameraArray, CameraModel, load_camera
@@ -32,7 +34,8 @@ class Kind:
 
     model: type[Model]
     load: Callable[[Entity, Model], None] | None = None  # the kind's own properties
-    array: type | None = None  # senses every model of the kind together (sensing.py)
+    #: senses every model of the kind together (sensing.py); None: the kind does not sense
+    array: type[SensorArray] | None = None
     interfaces: tuple[str, ...] = ()  # Player interfaces its models serve (service/interfaces)
     children: tuple[str, ...] = ()  # child entities that are part of it, not models
 

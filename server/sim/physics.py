@@ -20,11 +20,6 @@ from scipy.spatial import cKDTree
 
 from . import geometry
 
-try:  # pymunk's cffi handle to Chipmunk: the hot path of the narrow phase calls it directly
-    from pymunk._chipmunk import lib as _cp
-except ImportError:  # pragma: no cover - other pymunk builds fall back to the public API
-    _cp = None
-
 #: Largest fraction of a robot's smallest extent it may move between two collision tests.
 #: Chosen: half its width guarantees that a zero-thickness wall crosses the body at some test.
 SUBSTEP_FRACTION = 0.5
@@ -103,8 +98,8 @@ class Physics:
             self.bodies.append(body)
             self.shapes.append(shapes)
         self.radius = radius
-        self._body_ptrs = [getattr(b, "_body", None) for b in self.bodies]
-        self._space_ptr = getattr(self.space, "_space", None)
+        #: Chipmunk itself, when this pymunk lets us at it: :meth:`place` calls it directly
+        self._cp, self._space_ptr, self._body_ptrs = chipmunk(self.space, self.bodies)
         self.min_extent = np.maximum(np.asarray(min_extent, dtype=float), 1e-3)
         #: With the broad phase off every robot is tested by pymunk each step (the baseline
         #: the step benchmark compares against).
@@ -172,6 +167,7 @@ class Physics:
 
     # -- narrow phase -----------------------------------------------------------------------
     def place(self, slot: int, x: float, y: float, a: float) -> None:
+        _cp = self._cp
         if _cp is not None:  # the same three Chipmunk calls pymunk's setters make, minus overhead
             ptr = self._body_ptrs[slot]
             _cp.cpBodySetPosition(ptr, (x, y))
@@ -210,7 +206,7 @@ class Physics:
         near = self._static_clearance(old[:, :2]) <= reach
         if not self.broadphase:
             near[:] = True
-        elif n > 1:
+        else:  # n > 1 here: one robot with the broad phase on went to _move_one
             tree = cKDTree(old[:, :2])
             pairs = tree.query_pairs(r=2.0 * float(reach.max()), output_type="ndarray")
             if len(pairs):
@@ -267,3 +263,17 @@ class Physics:
         out = (old if hit else new).copy()
         self._placed[0] = out[0]
         return out, np.array([hit])
+
+
+def chipmunk(space: pymunk.Space, bodies: list[pymunk.Body]) -> tuple:
+    """pymunk's cffi handle to Chipmunk, the space's pointer and each body's: (lib, space,
+    bodies), or (None, None, []) when this pymunk does not have them. Private pymunk (7.x:
+    ``pymunk._chipmunk.lib``, ``Space._space``, ``Body._body``), so kept here alone, and
+    ``tests/test_private_apis.py`` fails if a pymunk changes them; without them the public
+    setters run (the same poses, a little slower)."""
+    try:
+        from pymunk._chipmunk import lib
+
+        return lib, space._space, [b._body for b in bodies]
+    except (ImportError, AttributeError):  # pragma: no cover - another pymunk
+        return None, None, []

@@ -22,6 +22,7 @@ import numpy as np
 from ..casters.raycast import RayCaster
 from . import geometry, placement, scene, worldfile
 from .kinds import KINDS, kind_of
+from .models.array import SensorArray
 from .models.blobfinder import Blob, BlobfinderModel
 from .models.camera import CameraModel
 from .models.model import Model
@@ -90,7 +91,6 @@ class World:
         if self.resolution <= 0:
             raise WorldFileError(w.where("resolution"), "resolution must be positive (m)")
         self.speedup = w.read_float("speedup", 1.0)
-        self.threads = w.read_int("threads", 1)
         self.place_clearance = w.read_length("place_clearance", DEFAULT_PLACE_CLEARANCE)
         repeat = w.read_float("collision_repeat", DEFAULT_COLLISION_REPEAT_S)
         if repeat < 0:
@@ -143,13 +143,13 @@ class World:
         )
         self.physics.attach()
         if self.caster_kind == "compiled":
-            from ..casters.fastcast import CompiledCaster  # numba: imported only when used
+            from ..casters.fastcast import CompiledCaster
 
             self.caster = CompiledCaster(*sc.ray_segments(), len(self.positions))
         else:
             self.caster = RayCaster(*sc.ray_segments(), len(self.positions))
-        arrays: dict[str, object] = {}
-        rows: dict[int, tuple[object, int]] = {}
+        arrays: dict[str, SensorArray] = {}
+        rows: dict[int, tuple[SensorArray, int]] = {}
         for name, kind in KINDS.items():
             models = self.of_kind[name]
             if kind.array is None or not models:
@@ -167,10 +167,6 @@ class World:
     def frame(self, m: Model) -> tuple[tuple[float, float, float], float]:
         """Pose of ``m`` in its root mover's frame (the world's if static) and base height."""
         return scene.frame(m)
-
-    def mount(self, m: Model) -> tuple[int, tuple[float, float, float], float]:
-        """Where a sensor sits: (robot slot or -1, pose in that robot's frame, base height)."""
-        return self.scene.mount(m)
 
     # -- sensors --------------------------------------------------------------------------
     def sense(self) -> None:

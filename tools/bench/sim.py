@@ -210,7 +210,7 @@ def startup_s(caster: str, runs: int = 3) -> float:
     import sys
 
     code = (
-        "from zenstage.server import world as wm; "
+        "from zenstage.server.sim import world as wm; "
         f"w = wm.load({str(WORLDS / 's1.world')!r}, 0, caster={caster!r}); w.step()"
     )
     best = float("inf")

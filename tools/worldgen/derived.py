@@ -108,7 +108,7 @@ def scaled(text: str, k: float = PIONEER_SCALE) -> str:
 # training.world (do not edit); a test checks that this file is what it makes.
 #
 # A calibration world: the Pioneer-side constants are chosen here and in clutter.world
-# (tools/calibrate.py), never on the test worlds S1-S3.
+# (tools/experiment/calibration.py), never on the test worlds S1-S3.
 
 include "../pioneer.inc"
 include "../map.inc"
@@ -159,7 +159,8 @@ def scaled_open(text: str, k: float = PIONEER_SCALE) -> str:
 # edit); a test checks that this file is what it makes.
 #
 # A calibration world: the Pioneer-side constants are chosen here, in training-pioneer.world
-# and in clutter.world (tools/calibrate.py), never on the test worlds S1-S3 or the suite.
+# and in clutter.world (tools/experiment/calibration.py), never on the test worlds S1-S3 or
+# the suite.
 
 include "../pioneer.inc"
 include "../map.inc"
@@ -277,7 +278,7 @@ def cave_world_text(rock: np.ndarray, n: int = CAVE_ROBOTS, seed: int = CAVE_SEE
     head = f"""# cave.world - zenstage's scale benchmark, in the style of Stage's simple.world:
 # {n} Pioneer 2-DX (Stage's pioneer2dx, 16 sonars) each with a SICK LMS200 laser (180 samples,
 # 8 m, 180 deg) in a {CAVE_SIZE_M:g} x {CAVE_SIZE_M:g} m bitmap cave (cave.png).
-# Made by tools/worldgen.py (zenstage calibrate --make-worlds), seed {seed}; do not edit.
+# Made by tools/worldgen/derived.py (zenstage calibrate --make-worlds), seed {seed}; do not edit.
 
 include "../pioneer.inc"
 include "../map.inc"

@@ -131,7 +131,7 @@ def world_text(family: str, seed: int, out_dir: Path, cmd: str, name: str) -> st
         "",
         f"Made by `{cmd}`",
         f"(this file: family {family}, seed {seed}); do not edit: the command makes the same",
-        "bytes. The generator and its ranges: tools/families.py; the families: worlds/README.md.",
+        "bytes. The generator and its ranges: tools/worldgen/; the families: worlds/README.md.",
         "",
         f"Drawn from seed {seed}:",
         *[f"  {x}" for x in d.describe],
@@ -147,7 +147,7 @@ def world_text(family: str, seed: int, out_dir: Path, cmd: str, name: str) -> st
     seeds = f"; lays out for seeds 0..{ARENA_CHECK_SEEDS - 1}" if arena else ""
     head += [
         f"Checked: loads without warnings{seeds}; the route from r0 to the goal",
-        f"  through cells more than {_n(PASS_CLEARANCE_M)} m from any edge (tools/route.py"
+        f"  through cells more than {_n(PASS_CLEARANCE_M)} m from any edge (client/ltl/route.py"
         + (", seed 0" if arena else "")
         + f"): {d.notes['route_m']:.1f} m",
         f"  draws rejected before this one: {len(rejected)}"

@@ -7,7 +7,7 @@ Requests: geometry; no commands.
 from __future__ import annotations
 
 from ....proxies import wire
-from .common import no_commands, pose_size
+from .common import no_commands, pose_size, unknown_request
 
 NAME = "blobfinder"
 
@@ -33,4 +33,4 @@ def command(server, d, msg: dict, key: str) -> None:
 def request(server, d, req: str, msg: dict, what: str) -> dict:
     if req == wire.REQ_GEOM:
         return pose_size(d.model)
-    raise wire.WireError(f"{what}: unknown request for {NAME}")
+    raise unknown_request(NAME, what)

@@ -8,7 +8,7 @@ of curvature, 0 for Stage's straight bumpers); no commands.
 from __future__ import annotations
 
 from ....proxies import wire
-from .common import no_commands, pose_size
+from .common import no_commands, pose_size, unknown_request
 
 NAME = "bumper"
 
@@ -35,4 +35,4 @@ def request(server, d, req: str, msg: dict, what: str) -> dict:
                 for b in m.bumpers
             ],
         }
-    raise wire.WireError(f"{what}: unknown request for {NAME}")
+    raise unknown_request(NAME, what)

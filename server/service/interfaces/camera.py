@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from ....proxies import wire
-from .common import no_commands, pose_size
+from .common import no_commands, pose_size, unknown_request
 
 NAME = "camera"
 
@@ -36,4 +36,4 @@ def command(server, d, msg: dict, key: str) -> None:
 def request(server, d, req: str, msg: dict, what: str) -> dict:
     if req == wire.REQ_GEOM:
         return pose_size(d.model)
-    raise wire.WireError(f"{what}: unknown request for {NAME}")
+    raise unknown_request(NAME, what)

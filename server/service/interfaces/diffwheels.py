@@ -8,6 +8,7 @@ base's), set encoders, configuration (wheel radius, axle, step, top speed).
 from __future__ import annotations
 
 from ....proxies import wire
+from .common import unknown_request
 from .position2d import body_geometry
 
 NAME = "diffwheels"
@@ -44,4 +45,4 @@ def request(server, d, req: str, msg: dict, what: str) -> dict:
             "wheel_step": g.step,
             "wheel_speed_max": g.speed_max,
         }
-    raise wire.WireError(f"{what}: unknown request for {NAME}")
+    raise unknown_request(NAME, what)

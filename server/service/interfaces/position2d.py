@@ -11,6 +11,7 @@ import math
 
 from ....proxies import wire
 from ...sim import geometry
+from .common import unknown_request
 
 NAME = "position2d"
 
@@ -69,7 +70,7 @@ def request(server, d, req: str, msg: dict, what: str) -> dict:
         if not on:
             w.drive.set_speed(m.slot, 0.0, 0.0, 0.0)
         return {"ok": True}
-    raise wire.WireError(f"{what}: unknown request for {NAME}")
+    raise unknown_request(NAME, what)
 
 
 def body_geometry(m) -> dict:

@@ -7,7 +7,7 @@ and size), configuration (of the first sensor, as Stage's plugin); no commands.
 from __future__ import annotations
 
 from ....proxies import wire
-from .common import no_commands, pose_size
+from .common import no_commands, pose_size, unknown_request
 
 NAME = "ranger"
 
@@ -50,4 +50,4 @@ def request(server, d, req: str, msg: dict, what: str) -> dict:
         }
     if req in (wire.REQ_SET_CONFIG, wire.REQ_POWER):
         raise wire.WireError(f"{what}: not supported (Stage's ranger ignores it too)")
-    raise wire.WireError(f"{what}: unknown request for {NAME}")
+    raise unknown_request(NAME, what)

@@ -13,9 +13,11 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from ...casters.raycast import BLOB, Hits, RayCaster, Rays, place_rays, ray_fan
+from ...casters.protocol import Caster
+from ...casters.raycast import BLOB, Hits, Rays, place_rays, ray_fan
 from .. import colors
 from ..worldfile import Entity, WorldFileError
+from .array import FirstHitArray, Mount
 from .model import Model
 
 #: Stage's defaults: DEFAULT_BLOBFINDERSCANWIDTH/HEIGHT, range 12 m, fov 60 deg, pan 0.
@@ -91,16 +93,14 @@ def _trunc_div2(v: int) -> int:
     return int(v / 2)
 
 
-class BlobfinderArray:
+class BlobfinderArray(FirstHitArray):
     """All blobfinders of a world: one ray per image column, cast together each step."""
 
     ray_kind = BLOB
     #: the rays of the last cast (origins, headings, distances), kept for drawing
     last_rays: tuple | None = None
 
-    def __init__(
-        self, models: list[BlobfinderModel], mounts: list[tuple[int, tuple, float]]
-    ) -> None:
+    def __init__(self, models: list[BlobfinderModel], mounts: list[Mount]) -> None:
         self.models = models
         local, slot, z, length, self.rows = [], [], [], [], []
         for m, (s, pose, base_z) in zip(models, mounts, strict=True):
@@ -121,10 +121,7 @@ class BlobfinderArray:
             for m in models
         ]
 
-    def perturb(self, ang: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        return ang
-
-    def update(self, caster: RayCaster, poses: np.ndarray, rng: np.random.Generator) -> None:
+    def update(self, caster: Caster, poses: np.ndarray, rng: np.random.Generator) -> None:
         if len(self.local) == 0:
             return
         ox, oy, ang = place_rays(self.local, self.slot, poses)
@@ -135,7 +132,7 @@ class BlobfinderArray:
         """Blobfinder ``k``'s current blobs."""
         return self.blobs[k]
 
-    def finish(self, ox, oy, ang, hits: Hits, caster: RayCaster, rng=None) -> None:
+    def finish(self, ox, oy, ang, hits: Hits, caster: Caster, rng=None) -> None:
         """Hits of this array's rays -> each blobfinder's blobs."""
         self.last_rays = (ox, oy, ang, hits.dist)  # kept for drawing
         rgb = caster.current.rgb

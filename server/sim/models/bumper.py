@@ -24,9 +24,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ...casters.raycast import BODY, RayCaster, Rays, place_rays
+from ...casters.protocol import Caster
+from ...casters.raycast import BODY, Rays, place_rays
 from .. import geometry
 from ..worldfile import Entity, WorldFileError
+from .array import FirstHitArray, Mount
 from .model import Model
 
 #: Stage's default transducer length (m).
@@ -66,14 +68,14 @@ def load_bumper(e: Entity, m: BumperModel) -> None:
         m.bumpers.append(Bumper(pose, length))
 
 
-class BumperArray:
+class BumperArray(FirstHitArray):
     """All bumpers of a world: one ray along each transducer, cast together each step."""
 
     ray_kind = BODY
     #: the rays of the last cast (origins, headings, distances), kept for drawing
     last_rays: tuple | None = None
 
-    def __init__(self, models: list[BumperModel], mounts: list[tuple[int, tuple, float]]) -> None:
+    def __init__(self, models: list[BumperModel], mounts: list[Mount]) -> None:
         self.models = models
         local, slot, z, length, self.rows = [], [], [], [], []
         for m, (s, pose, base_z) in zip(models, mounts, strict=True):
@@ -95,17 +97,14 @@ class BumperArray:
         self.length = np.array(length, dtype=float)
         self.bumped = np.zeros(len(local), dtype=bool)
 
-    def perturb(self, ang: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        return ang
-
-    def update(self, caster: RayCaster, poses: np.ndarray, rng: np.random.Generator) -> None:
+    def update(self, caster: Caster, poses: np.ndarray, rng: np.random.Generator) -> None:
         if len(self.local) == 0:
             return
         ox, oy, ang = place_rays(self.local, self.slot, poses)
         hits = caster.first_hits(Rays(ox, oy, ang, self.length, self.z, self.slot, BODY))
         self.finish(ox, oy, ang, hits, caster, rng)
 
-    def finish(self, ox, oy, ang, hits, caster: RayCaster, rng: np.random.Generator) -> None:
+    def finish(self, ox, oy, ang, hits, caster: Caster, rng: np.random.Generator) -> None:
         """Hits of this array's rays -> which transducers are pressed."""
         self.last_rays = (ox, oy, ang, hits.dist)  # kept for drawing
         self.bumped = hits.seg >= 0

@@ -140,12 +140,6 @@ class Model:
     def has_body(self) -> bool:
         return bool(self.blocks) or len(self.segments) > 0
 
-    def body_edges(self) -> np.ndarray:
-        """All body outlines as segments (M, 4) in the model frame."""
-        parts = [geometry.polygon_edges(b.points) for b in self.blocks]
-        parts.append(self.segments)
-        return np.vstack(parts) if parts else np.zeros((0, 4))
-
 
 def load_model(e: Entity, parent: Model | None, name: str, cls: type[Model] = Model, **kw) -> Model:
     """Read the generic properties of ``e`` into a model of class ``cls``."""

@@ -21,11 +21,6 @@ import numpy as np
 from ..worldfile import Entity, WorldFileError
 from .model import Model
 
-try:  # the ufunc np.clip hands float arrays to, without its Python wrapper: the same values
-    from numpy._core.umath import clip as _clip
-except ImportError:  # pragma: no cover - another numpy layout
-    _clip = np.clip
-
 DRIVES = ("diff", "omni", "car")
 LOCALIZATIONS = ("gps", "odom")
 #: Stage's defaults (model_position.cc doc block), angles in radians.
@@ -40,6 +35,21 @@ GOTO_HEADING_TOLERANCE = math.pi / 16  # rad: drive forward only when pointing t
 
 CONTROL_VELOCITY = 0
 CONTROL_POSITION = 1
+
+
+def clip_ufunc():
+    """numpy's ``clip`` ufunc, which ``np.clip`` hands float arrays to, without np.clip's
+    Python wrapper: the same values, a few microseconds less a step. Private in numpy 2
+    (``numpy._core.umath.clip``), so kept here alone, and ``tests/test_private_apis.py`` fails
+    if a numpy moves it; ``np.clip`` then."""
+    try:
+        from numpy._core.umath import clip
+    except ImportError:  # pragma: no cover - another numpy layout
+        return np.clip
+    return clip
+
+
+_clip = clip_ufunc()
 
 
 @dataclass

@@ -19,9 +19,11 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from ...casters.raycast import RANGER, Hits, RayCaster, Rays, place_rays, ray_fan
+from ...casters.protocol import Caster
+from ...casters.raycast import RANGER, Hits, Rays, place_rays, ray_fan
 from .. import geometry
 from ..worldfile import Entity, WorldFileError
+from .array import FirstHitArray, Mount
 from .model import Model
 
 #: Stage's sensor defaults (model_ranger.cc): fov in radians.
@@ -138,7 +140,7 @@ class RangerReading:
 _NEAREST, _MEAN, _FIRST = (REDUCTIONS.index(r) for r in REDUCTIONS)
 
 
-class RangerArray:
+class RangerArray(FirstHitArray):
     """All rangers of a world, sensed together: one batched ray cast per step.
 
     ``mounts`` gives each ranger's (robot slot or -1, pose in that robot's frame, base height).
@@ -150,7 +152,7 @@ class RangerArray:
     #: the rays of the last cast (origins, headings, distances), kept for drawing
     last_rays: tuple | None = None
 
-    def __init__(self, models: list[RangerModel], mounts: list[tuple[int, tuple, float]]) -> None:
+    def __init__(self, models: list[RangerModel], mounts: list[Mount]) -> None:
         self.models = models
         local, slot, z, length, sensor_of, fan_step = [], [], [], [], [], []
         self.sensors: list[Sensor] = []
@@ -222,7 +224,7 @@ class RangerArray:
         self.values = np.zeros(n_s)
         self.intensity = np.zeros(n_s)
 
-    def update(self, caster: RayCaster, poses: np.ndarray, rng: np.random.Generator) -> None:
+    def update(self, caster: Caster, poses: np.ndarray, rng: np.random.Generator) -> None:
         """Cast every ray of every ranger and reduce samples to readings."""
         if len(self.local) == 0:
             return
@@ -237,7 +239,7 @@ class RangerArray:
             return ang + self.fan_step * self.angular * rng.uniform(-1.0, 1.0, len(ang)) * 0.5
         return ang
 
-    def finish(self, ox, oy, ang, hits: Hits, caster: RayCaster, rng: np.random.Generator) -> None:
+    def finish(self, ox, oy, ang, hits: Hits, caster: Caster, rng: np.random.Generator) -> None:
         """Hits of this array's rays -> noisy ranges or raw values, reduced per sensor."""
         self.last_rays = (ox, oy, ang, hits.dist)  # kept for drawing
         d = hits.dist

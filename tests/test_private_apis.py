@@ -1,0 +1,84 @@
+"""The three private names of other libraries zenstage uses, each behind one small function:
+these fail loudly when a numpy, pymunk or Python changes them (zenstage itself would quietly
+take the slower public path, or a later exit hook).
+
+- ``numpy._core.umath.clip`` (``models/position.py`` ``clip_ufunc``): np.clip without its
+  wrapper, the same values;
+- ``pymunk._chipmunk.lib``, ``Space._space``, ``Body._body`` (``physics.py`` ``chipmunk``):
+  a body placed by Chipmunk's own calls, as pymunk's setters place it;
+- ``threading._register_atexit`` (``zenoh_transport.py`` ``before_threads_join``): a hook
+  that runs before Python joins its threads.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import threading
+
+import numpy as np
+import pymunk
+from zenstage.server.sim import physics
+from zenstage.server.sim.models import position
+
+
+def test_numpy_has_its_clip_ufunc_and_it_clips_as_np_clip():
+    from numpy._core.umath import clip
+
+    assert position.clip_ufunc() is clip and position._clip is clip
+    rng = np.random.default_rng(3)
+    v = rng.normal(size=(50, 3)) * 2.0
+    v[0] = (np.nan, -0.0, 0.0)
+    v[1] = (np.inf, -np.inf, 1.0)
+    lo, hi = np.array([-1.0, 0.0, -0.5]), np.array([1.0, 0.0, 0.5])
+    want = np.clip(v, lo, hi)
+    got = v.copy()
+    clip(got, lo, hi, out=got)
+    assert got.tobytes() == want.tobytes()  # the same bits, -0.0 and NaN included
+
+
+def _one_robot(cp_off: bool) -> physics.Physics:
+    wall = physics.StaticPart(0, np.array([[1.0, -1.0, 1.0, 1.0]]), 0.0, 1.0)
+    square = np.array([[-0.1, -0.1], [0.1, -0.1], [0.1, 0.1], [-0.1, 0.1]])
+    body = physics.MoverPart(1, [square], np.zeros((0, 4)), 0.0, 1.0)
+    p = physics.Physics([wall], [[body]], [True], np.array([0.2]), 0.02)
+    p.attach()
+    if cp_off:
+        p._cp = None  # pymunk's public setters
+    return p
+
+
+def test_pymunk_lets_us_at_chipmunk_and_it_places_bodies_as_the_setters_do():
+    from pymunk._chipmunk import lib
+
+    space, body = pymunk.Space(), pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+    cp, sp, (bp,) = physics.chipmunk(space, [body])
+    assert cp is lib and sp is space._space and bp is body._body
+    for name in ("cpBodySetPosition", "cpBodySetAngle", "cpSpaceReindexShapesForBody"):
+        assert callable(getattr(lib, name)), name
+    fast, public = _one_robot(False), _one_robot(True)
+    assert fast._cp is lib
+    for p in (fast, public):
+        p.place(0, 0.3, -0.2, 0.7)
+    b0, b1 = fast.bodies[0], public.bodies[0]
+    assert (tuple(b0.position), b0.angle) == (tuple(b1.position), b1.angle) == ((0.3, -0.2), 0.7)
+    assert [s.bb for s in fast.shapes[0]] == [s.bb for s in public.shapes[0]]  # reindexed
+    # a robot driven into the wall stalls on either path, at the same pose
+    old = np.array([[0.5, 0.0, 0.0]])
+    for new in ([[0.85, 0.0, 0.0]], [[0.95, 0.0, 0.0]]):
+        a, b = fast.move(old, np.array(new)), public.move(old, np.array(new))
+        assert a[0].tolist() == b[0].tolist() and a[1].tolist() == b[1].tolist()
+    assert fast.move(old, np.array([[0.95, 0.0, 0.0]]))[1].tolist() == [True]
+
+
+def test_threading_has_its_pre_join_exit_hook_and_it_runs_before_the_join():
+    assert callable(threading._register_atexit)
+    code = (
+        "import threading\n"
+        "from zenstage.proxies.zenoh_transport import before_threads_join\n"
+        "done = threading.Event()\n"
+        "threading.Thread(target=done.wait).start()  # not a daemon: joined at exit\n"
+        "before_threads_join(done.set)\n"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr  # with a later hook the join would wait for ever
