@@ -87,6 +87,35 @@ def modes_of(args: argparse.Namespace) -> tuple[str, ...]:
     return tuple(m for m in MODES if m in chosen)
 
 
+def _pair_jobs(
+    args: argparse.Namespace, short: str, path: str, k: int, s: int, modes: tuple[str, ...]
+) -> list[Job]:
+    """One pair seed's jobs in ``short`` (file ``path``), one per mode, all on seed ``s``."""
+    return [
+        Job(
+            short,
+            path,
+            args.platform,
+            mode,
+            k,
+            s,
+            args.genome,
+            args.limit,
+            args.params,
+            fingerprint(
+                path,
+                args.genome,
+                args.params,
+                limit=args.limit,
+                mode=mode,
+                platform=args.platform,
+                seed=s,
+            ),
+        )  # fmt: skip
+        for mode in modes
+    ]
+
+
 def jobs_for(args: argparse.Namespace) -> list[Job]:
     if getattr(args, "suite", None):  # --suite: per family, pair seeds spread over its worlds
         return suite_jobs(args)
@@ -95,31 +124,7 @@ def jobs_for(args: argparse.Namespace) -> list[Job]:
     for name in args.worlds:
         short, path = resolve_world(name)
         for k in range(args.runs):
-            s = pair_seed(args.seed, short, k)
-            for mode in modes:
-                fp = fingerprint(
-                    path,
-                    args.genome,
-                    args.params,
-                    limit=args.limit,
-                    mode=mode,
-                    platform=args.platform,
-                    seed=s,
-                )
-                jobs.append(
-                    Job(
-                        short,
-                        path,
-                        args.platform,
-                        mode,
-                        k,
-                        s,
-                        args.genome,
-                        args.limit,
-                        args.params,
-                        fp,
-                    )
-                )
+            jobs += _pair_jobs(args, short, path, k, pair_seed(args.seed, short, k), modes)
     return jobs
 
 
@@ -132,32 +137,7 @@ def suite_jobs(args: argparse.Namespace) -> list[Job]:
     for fam, worlds in suite.families(list(files)).items():
         for k in range(args.runs):
             short = worlds[k % len(worlds)]
-            path = files[short]
-            s = pair_seed(args.seed, fam, k)
-            for mode in modes:
-                fp = fingerprint(
-                    path,
-                    args.genome,
-                    args.params,
-                    limit=args.limit,
-                    mode=mode,
-                    platform=args.platform,
-                    seed=s,
-                )
-                jobs.append(
-                    Job(
-                        short,
-                        path,
-                        args.platform,
-                        mode,
-                        k,
-                        s,
-                        args.genome,
-                        args.limit,
-                        args.params,
-                        fp,
-                    )  # fmt: skip
-                )
+            jobs += _pair_jobs(args, short, files[short], k, pair_seed(args.seed, fam, k), modes)
     return jobs
 
 
