@@ -52,6 +52,7 @@ SIM_RESET = "reset"
 SIM_EPISODE = "episode"
 SIM_SNAPSHOT = "snapshot"
 SIM_SCENE = "scene"  # what a viewer draws once per layout: walls, goals, outlines, rays
+SIM_STATS = "stats"  # the server's drops, tick and each lockstep client's last ready mark
 
 
 class WireError(ValueError):

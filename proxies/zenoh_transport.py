@@ -42,6 +42,12 @@ BUNDLE_QUEUE = 16
 #: Chosen: how often (s) the waker looks for a :meth:`ZenohTransport.pump` waiting past its
 #: time (a Read's timeouts and liveness checks are tenths of seconds and up).
 WAKE_SLICE = 0.05
+#: Chosen: a lockstep ready mark unanswered this long (s) makes the client ask the server
+#: whether it arrived; one not there is sent again, and still not there this much later, the
+#: server's access control is refusing our puts (it drops them silently): about 1 s in all.
+#: The server handles our puts in the order they come, so its answer follows our mark.
+HEARD_CHECK_S = 0.5
+HEARD_RECHECK_S = 0.3
 
 #: Transports with an open session. zenoh-python serves callbacks from non-daemon threads that
 #: end only when their session closes, so an unclosed client would hang the interpreter's exit
@@ -90,7 +96,14 @@ class ZenohTransport:
         self._bundles = None  # the robot's bundles, queued for pump()
         self._bundle_key = ""
         self._wake_at = 0.0  # a waiting pump's deadline (time.monotonic()), 0: none waits
+        #: the last ready mark while no bundle has come since: (tick, payload, when to ask
+        #: the server whether it arrived, sent twice)
+        self._unanswered: tuple[int, bytes, float, bool] | None = None
         self._closed = threading.Event()
+
+    def _user(self) -> str | None:
+        """The user/password login's user, if our config has one."""
+        return (self.settings.get("transport", {}).get("auth", {}).get("usrpwd") or {}).get("user")
 
     def _fail(self) -> PlayerError:
         """Why no server answered: nothing listens there, or something refused us."""
@@ -99,7 +112,7 @@ class ZenohTransport:
             msg = f"no zenstage server at {where} (start one with: zenstage serve WORLD)"
             return PlayerError("PlayerClient", msg)
         d = self.settings
-        user = (d.get("transport", {}).get("auth", {}).get("usrpwd") or {}).get("user")
+        user = self._user()
         tls = d.get("transport", {}).get("link", {}).get("tls") or {}
         if user:
             why = f"the server refused the credentials of user {user!r} (wrong user or password?)"
@@ -190,6 +203,7 @@ class ZenohTransport:
     def set_sync(self, robot: str, sync: bool) -> None:
         """Become a lockstep (or a passive) client: the server follows the liveliness token."""
         old = self._token
+        self._unanswered = None
         self._token = self.session.liveliness().declare_token(
             wire.client_token(self.prefix, self.client_id, sync)
         )
@@ -222,6 +236,8 @@ class ZenohTransport:
         if chan is None:
             time.sleep(min(timeout, WAKE_SLICE))
             return
+        if self._unanswered is not None and time.monotonic() >= self._unanswered[2]:
+            self._check_heard()
         try:
             s = chan.try_recv()
             if s is None and timeout > 0:
@@ -233,6 +249,7 @@ class ZenohTransport:
             while s is not None:
                 payload = s.payload.to_bytes()
                 if payload:  # an empty one is the waker's
+                    self._unanswered = None
                     self.deliver(str(s.key_expr), payload)
                 s = chan.try_recv()
         except zenoh.ZError:  # closed meanwhile
@@ -255,8 +272,37 @@ class ZenohTransport:
             )
 
     def ready(self, tick: int, cmds: list[tuple[str, bytes]]) -> None:
-        self._ready_pub.put(
-            wire.pack({"client": self.client_id, "tick": tick, "cmds": [list(c) for c in cmds]})
+        payload = wire.pack(
+            {"client": self.client_id, "tick": tick, "cmds": [list(c) for c in cmds]}
+        )
+        self._ready_pub.put(payload)
+        self._unanswered = (tick, payload, time.monotonic() + HEARD_CHECK_S, False)
+
+    def _check_heard(self) -> None:
+        """Did the server get our last ready mark? Zenoh's access control drops a denied put
+        without a word, and the server would wait for us until Read's timeout: ask it (a
+        query, which the rules allow), send once more, then say we are refused."""
+        tick, payload, _, resent = self._unanswered
+        self._unanswered = None
+        try:
+            key = wire.sim_request_key(self.prefix, wire.SIM_STATS)
+            stats = wire.unpack(self.request(key, wire.pack({}), HEARD_CHECK_S))
+            mark = stats["sync_clients"].get(self.client_id)
+        except (PlayerError, wire.WireError, KeyError, AttributeError):
+            return  # no answer to go by: Read's own timeouts still hold
+        if stats.get("tick") != tick or mark is None or mark >= tick:
+            return  # it has our mark, has moved on, or is not waiting for us
+        if not resent:  # lost on the way? once more
+            self._ready_pub.put(payload)
+            self._unanswered = (tick, payload, time.monotonic() + HEARD_RECHECK_S, True)
+            return
+        user = self._user()
+        who = f"user {user!r}" if user else "this client"
+        raise PlayerError(
+            "PlayerClient::Read()",
+            f"refused by the server's access control: it never receives our ready marks on "
+            f"{self._ready_pub.key_expr}, so its clock waits for us (may {who} drive "
+            f"{wire.parse_key(str(self._ready_pub.key_expr)).robot}?)",
         )
 
     def server_alive(self) -> bool:

@@ -21,6 +21,10 @@ from .sim import geometry  # noqa: E402
 from .sim.world import World  # noqa: E402
 
 GOAL_COLOR = (0.1, 0.7, 0.2)
+#: Chosen: a block's outline is its own colour times this (a little darker). A black one, as
+#: before, was all there was of a door marker (1 cm thick, under a pixel): blue came out as RGB
+#: (1, 1, 22). Now (6, 6, 208) in S1's picture.
+OUTLINE_SHADE = 0.85
 
 
 def _nice_length(span: float) -> float:
@@ -68,9 +72,8 @@ def draw_world(ax, world: World, robots: bool = True) -> tuple[float, float, flo
         for blk in m.blocks:
             c = blk.color or m.color
             pts = geometry.transform_points(blk.points, pose)
-            ax.add_patch(
-                Polygon(pts, closed=True, fc=c[:3], ec="black", lw=0.5, alpha=c[3], zorder=3)
-            )
+            edge = tuple(OUTLINE_SHADE * x for x in c[:3])
+            ax.add_patch(Polygon(pts, closed=True, fc=c[:3], ec=edge, lw=0.5, alpha=c[3], zorder=3))
     for m, polys in world.goals:
         for poly in polys:
             ax.add_patch(

@@ -3,11 +3,18 @@
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+
+# The Ctrl-C tests need SIGINT to interrupt, here and in the commands they start. A suite
+# started in the background by a non-interactive shell (`nohup bash tools/test.sh &`) inherits
+# SIGINT ignored, and an ignored signal stays ignored across exec: Python's handler brings back
+# the default in this process, and exec resets a handled signal to the default in every child.
+signal.signal(signal.SIGINT, signal.default_int_handler)
 
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = Path(os.environ.get("ZENSTAGE_SHARED", ROOT.parent / "shared"))

@@ -86,7 +86,14 @@ def test_a_small_calibration_runs_every_candidate_and_says_what_it_chose(small_c
     }
     assert all("diag" in r and 0.0 <= r["progress"] <= 1.0 for r in recs)
     assert all(r["limit"] == 15 and r["t"] <= 15.0 for r in recs)
+    # paths relative to the project (the genome) or to OUT (the set files), never absolute
+    assert {r["genome"] for r in recs} == {
+        "genomes/epuck-evolved.txt",
+        *(f"set-{k}.txt" for k in range(n_sets)),
+    }
+    assert (out / "set-0.txt").read_text().startswith("# set 0 of genomes/epuck-evolved.txt\n")
     md = (out / "calibration.md").read_text()
+    assert "--genome genomes/epuck-evolved.txt " in md and str(out) not in md
     assert "## Step sensing" in md and "**(chosen)**" in md and "## Chosen" in md
     assert "## Each set alone" in md
     assert "calibrate: sensing: " in r.stdout
@@ -154,7 +161,7 @@ def test_a_competent_set_runs_alone_on_the_pioneer_under_the_chosen_constants(tm
     assert len(recs) == len(calibrate.WORLDS)
     assert {r["candidate"] for r in recs} == {"set-1"}
     assert all(r["platform"] == "pioneer" and r["mode"] == "rl" for r in recs)
-    assert all(r["genome"] == str(tmp_path / "set-1.txt") for r in recs)
+    assert all(r["genome"] == "set-1.txt" for r in recs)  # relative to OUT, which holds it
     assert 'sonar_sides = "axle"' in (tmp_path / "transfer-alone.toml").read_text()
     text = "\n".join(cal.lines)
     assert "(1)" in text and "| 1 | " in text

@@ -6,7 +6,9 @@ endpoints: each must exit 2 with one line on stderr and no traceback (no Rust pa
 
 from __future__ import annotations
 
+import subprocess
 import threading
+import time
 
 import pytest
 from conftest import ROOT, STAGE_WORLDS, WORLDS, run_cli
@@ -23,8 +25,10 @@ from zenstage.proxies import (
 S1 = str(WORLDS / "s1.world")
 WANDER = str(ROOT / "client" / "examples" / "wander.py")
 AVOID = str(ROOT / "client" / "examples" / "sonarobstacleavoid.py")
+GENOME = str(ROOT / "genomes" / "epuck-evolved.txt")
+STL = ("run", "stl", "--genome", GENOME, "--platform", "pioneer")
 COMMANDS = ("render", "sim", "serve", "run", "demo", "evolve", "experiment", "analyze",
-            "calibrate", "record", "replay", "view", "bench")  # fmt: skip
+            "calibrate", "record", "replay", "view", "bench", "worldgen", "info")  # fmt: skip
 
 
 @pytest.mark.slow
@@ -150,17 +154,171 @@ BAD = [
     ("replay", str(WORLDS / "s1.world")),  # not a recording
     ("bench", "everything"),
     ("no-such-command",),
+    # issue 25: every option checked where it is parsed (tools/options.py), before any work
+    ("sim", S1, "--seed", "-1"),
+    ("render", S1, "--seed", "-1"),
+    ("serve", S1, "--seed", "-1"),
+    ("demo", "--seed", "-1"),
+    ("run", WANDER, "--seed", "-1"),
+    ("experiment", "--seed", "-1"),
+    ("evolve", "--seed", "-1"),
+    ("calibrate", "--seed", "-1"),
+    ("worldgen", "--family", "maze", "--seed", "-1", "--out", "."),
+    ("info", S1, "--seed", "-1"),
+    ("render", S1, "--seed", "4294967296"),
+    ("sim", S1, "--speed", "nan", "0"),
+    ("sim", S1, "--speed", "0", "inf"),
+    ("sim", S1, "--steps", "-5"),
+    ("sim", S1, "-o", "/nonexistent-dir/x.png"),
+    ("sim", S1, "-o", "x.txt"),
+    ("render", S1, "-o", "/nonexistent-dir/x.png"),
+    ("render", S1, "-o", "x.txt"),
+    ("demo", "-o", "/nonexistent-dir/x.png"),
+    ("demo", "-o", "x.txt"),
+    ("demo", "--record", "/nonexistent-dir/d.rrd"),
+    ("demo", "--record", "d.txt"),
+    ("demo", "--steps", "-1"),
+    ("serve", S1, "--speedup", "nan"),
+    ("serve", S1, "--quit-time", "nan"),
+    ("run", WANDER, "--timeout", "-1"),
+    ("run", WANDER, "--steps", "-1"),
+    ("run", WANDER, "--robbot", "r0", "--sed", "3"),  # options nobody declares
+    ("run", "badmain.py"),  # main() with the wrong signature
+    ("run", "syntax.py"),
+    ("run", "hooked.py", "--gain", "x"),  # an option its add_arguments hook declares
+    ("run", "hooked.py", "--gian", "1"),
+    (*STL, "--view", "garbage"),
+    (*STL, "--save", "/nonexistent-dir/m.rrd"),
+    (*STL, "--save", "m.txt"),
+    (*STL, "--log", "/nonexistent-dir/l.jsonl"),
+    ("evolve", "--scheduler", "garbage"),
+    ("evolve", "--mutation", "nan"),
+    ("evolve", "--populations", "0"),
+    ("evolve", "--workers", "0"),
+    ("evolve", "--out", "/nonexistent-dir/g.txt"),
+    ("evolve", "--out", "g.png"),  # its plot goes to g.png
+    ("experiment", "--worlds", "empty.world"),  # refused before any worker starts
+    ("experiment", "--limit", "nan"),
+    ("experiment", "--workers", "0"),
+    ("experiment", "--record", "empty.jsonl"),  # a file, not a folder
+    ("experiment", "--scheduler", "nohost"),
+    ("calibrate", "--limit", "inf"),
+    ("worldgen", "--family", "arena", "--seed", "1", "--count", "0", "--out", "."),
+    ("analyze", "empty.jsonl"),  # says the file is empty
+    ("record", "-o", "."),  # a folder
+    ("record", "-o", "run.txt"),
+    ("record", "--duration", "-1", "-o", "r.mcap"),
+    ("view", "--web-port", "99999"),
+    ("view", "--grpc-port", "0"),
+    ("view", "--save", "/nonexistent-dir/v.rrd"),
+    ("view", "--save", "v.txt"),
+    ("view", "--timeout", "-1"),
+    ("replay", "r.mcap", "--speedup", "nan"),
+    ("replay", "r.mcap", "--wait", "-1"),
+    ("bench", "step", "--steps", "-1"),
+    ("bench", "loop", "--steps", "x"),
 ]
+#: Cases that hung before issue 25 (nan as a time): each must end within HANG_TIMEOUT s.
+HANGS = [
+    ("run", WANDER, "--timeout", "nan"),
+    ("record", "--duration", "nan", "-o", "r.mcap"),
+    ("replay", "r.mcap", "--wait", "nan"),
+    ("view", "--duration", "nan"),
+    ("view", "--timeout", "nan"),
+]
+HANG_TIMEOUT = 20
+#: The files the battery's cases name, written into each case's working folder.
+FILES = {
+    "empty.world": "",
+    "empty.jsonl": "",
+    "badmain.py": "def main():\n    return 0\n",
+    "syntax.py": "def main(client, args)\n    return 0\n",
+    "hooked.py": (
+        "def add_arguments(parser):\n    parser.add_argument('--gain', type=float, default=1.0)\n"
+        "\n\ndef main(client, args):\n    return 0\n"
+    ),
+}
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("args", BAD, ids=[" ".join(a)[:60] for a in BAD])
+@pytest.mark.parametrize("args", BAD + HANGS, ids=[" ".join(a)[:60] for a in BAD + HANGS])
 def test_bad_input_is_one_line_and_exit_2(args, tmp_path):
-    r = run_cli(*args, timeout=120, cwd=tmp_path)
+    for name, text in FILES.items():
+        (tmp_path / name).write_text(text)
+    timeout = HANG_TIMEOUT if args in HANGS else 120
+    try:
+        r = run_cli(*args, timeout=timeout, cwd=tmp_path)
+    except subprocess.TimeoutExpired:
+        pytest.fail(f"zenstage {' '.join(args)} did not end within {timeout} s")
     assert r.returncode == 2, (r.returncode, r.stdout, r.stderr)
     err = r.stderr.strip()
     assert err and "\n" not in err, r.stderr
     assert "Traceback" not in r.stderr and ".rs:" not in r.stderr and "robot=" not in r.stderr
+
+
+def test_the_battery_holds_the_cases_of_issue_25():
+    assert len(BAD) + len(HANGS) >= 60
+
+
+@pytest.mark.slow
+def test_a_checked_option_says_which_and_what_was_expected(tmp_path):
+    for args, said in [
+        (("sim", S1, "--seed", "-1"), "zenstage sim: --seed must be in 0 .. 4294967295, got -1"),
+        (("sim", S1, "-o", "x.txt"), "-o/--output must be a .png file, got x.txt"),
+        (("record", "-o", "."), "-o/--output must be a file to write, not the folder ."),
+        (("analyze", "empty.jsonl"), "empty.jsonl: holds no run records (the file is empty)"),
+        (("run", "badmain.py"), "badmain.py: main() must take (client, args)"),
+        (("run", "hooked.py", "--gian", "1"), "unrecognized arguments: --gian 1"),
+        (("experiment", "--worlds", "empty.world"), "empty.world: no robot named r0"),
+    ]:
+        for name, text in FILES.items():
+            (tmp_path / name).write_text(text)
+        r = run_cli(*args, timeout=120, cwd=tmp_path)
+        assert r.returncode == 2 and said in r.stderr, (args, r.stderr)
+
+
+@pytest.mark.slow
+def test_a_controller_declares_its_own_options_through_add_arguments(tmp_path, server):
+    (tmp_path / "hooked.py").write_text(
+        "def add_arguments(parser):\n"
+        "    parser.add_argument('--gain', type=float, default=1.0, help='how hard to turn')\n"
+        "\n\ndef main(client, args):\n"
+        "    print(f'gain {args.gain} seed {args.seed}')\n    return 0\n"
+    )
+    shown = run_cli("run", "hooked.py", "--help", cwd=tmp_path)
+    assert shown.returncode == 0 and "--gain" in shown.stdout and "--robot" in shown.stdout
+    srv = server(S1)
+    r = run_cli("run", "hooked.py", "--gain", "0.5", "--connect", srv.endpoint, "--seed", "3",
+                cwd=tmp_path, timeout=60)  # fmt: skip
+    assert r.returncode == 0 and "gain 0.5 seed 3" in r.stdout, r.stderr
+
+
+@pytest.mark.slow
+def test_view_names_the_known_robots_and_stops_after_its_duration(server):
+    from serverfix import free_port
+
+    srv = server(S1)
+    r = run_cli("view", "--connect", srv.endpoint, "--robot", "nosuchbot", "--save", "v.rrd",
+                timeout=60)  # fmt: skip
+    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+    assert "--robot nosuchbot" in r.stderr and "known: r0" in r.stderr
+    t0 = time.monotonic()
+    r = run_cli("view", "--connect", srv.endpoint, "--web", "--duration", "2", "--web-port",
+                str(free_port()), "--grpc-port", str(free_port()), timeout=60)  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert time.monotonic() - t0 < 30  # the viewer starts, watches 2 s, and everything stops
+
+
+def test_serve_says_what_quit_time_does_in_each_mode():
+    r = run_cli("serve", "--help")
+    assert "a lockstep server always stays" in " ".join(r.stdout.split())
+
+
+def test_bench_step_prints_the_target_it_checks(capsys):
+    from zenstage.tools.bench.commands import _print_step
+
+    _print_step({"cases": [], "target": {"robots": 1000, "x_real_time_min": 200, "met": False}})
+    assert "1000 robots >= 200x real time: NOT met" in capsys.readouterr().out
 
 
 @pytest.mark.slow

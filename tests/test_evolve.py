@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import ROOT, WORLDS, ZENSTAGE, run_cli
-from zenstage.client.ltl import checkpoint, evaluation, evolve, ga
+from zenstage.client.ltl import checkpoint, evaluation, evolve, ga, population
 from zenstage.client.ltl.route import Route
 from zenstage.client.stl import genome as genome_mod
 from zenstage.client.stl import params as params_mod
@@ -39,6 +39,18 @@ def short_params(tmp_path: Path) -> str:
     p = tmp_path / "short.toml"
     p.write_text(SHORT)
     return str(p)
+
+
+@pytest.fixture(scope="module")
+def evolved(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subprocess.CompletedProcess]:
+    """The small evolution on one worker, run once for the tests that compare with it (the
+    parameters' file is fingerprinted by content, so each test's own copy is the same run)."""
+    d = tmp_path_factory.mktemp("evolved")
+    (d / "short.toml").write_text(SHORT)
+    out = d / "one.txt"
+    r = _evolve(out, str(d / "short.toml"), "--workers", "1")
+    assert r.returncode == 0, r.stderr
+    return out, r
 
 
 def _b(antigen: int, T: int, S: int, score: float = 50.0, **kw) -> Behaviour:
@@ -99,6 +111,116 @@ def test_next_generation_keeps_the_elite_and_the_population_size():
     assert all(not r.evaluated for r in nxt[1:])
 
 
+def _result(*goals: bool) -> dict:
+    """An evaluation's result in the three default worlds: goal or time-out in each."""
+    names = ("training.world", "training-mirror.world", "training-open.world")
+    runs = [
+        {"world": w, "status": "goal" if g else "timeout"}
+        for w, g in zip(names, goals, strict=True)
+    ]
+    return {
+        "behaviours": [], "task_time": 100.0, "collisions": 0, "progress": 1.0,
+        "selection": 100.0, "replacements": 0, "runs": runs,
+        "status": "goal" if all(goals) else "timeout",
+    }  # fmt: skip
+
+
+def _ltl(**kw) -> params_mod.Params:
+    p = params_mod.defaults()
+    return dataclasses.replace(p, ltl=dataclasses.replace(p.ltl, **kw))
+
+
+def test_a_record_certifies_a_set_by_its_failures_in_each_world():
+    # [ltl] converge_failures: a robot's evaluations count while it has failed in no world
+    # more often than that; -1 is the first rule, its run of goals in every world in a row
+    p = _ltl(converge_runs=5, converge_failures=2)
+    r = ga.Robot([])
+    for goals in [(1, 1, 0), (1, 1, 1), (1, 1, 0), (1, 0, 1)]:
+        r.absorb(_result(*goals))
+    assert r.fails == {"training.world": 0, "training-mirror.world": 1, "training-open.world": 2}
+    assert r.certified(p.ltl) == 4 and r.streak == 0
+    assert r.certified(_ltl(converge_failures=-1).ltl) == 0  # its streak
+    r.absorb(_result(1, 1, 1))
+    assert r.certified(p.ltl) == 5 and r.certified(_ltl(converge_failures=-1).ltl) == 1
+    r.absorb(_result(1, 1, 0))  # a third failure in the open room: no longer a candidate
+    assert r.certified(p.ltl) == 0
+    assert ga.Robot.from_json(r.to_json()).fails == r.fails
+    old = r.to_json()
+    del old["fails"]  # a checkpoint from before per-world failures
+    assert ga.Robot.from_json(old).fails == {}
+
+
+def _population(records: list[list[tuple]], p) -> population.Population:
+    rng = np.random.default_rng(5)
+    robots = []
+    for rec in records:
+        r = ga.random_robot(rng, p)
+        for goals in rec:
+            r.absorb(_result(*goals))
+        robots.append(r)
+    return population.Population(0, rng, robots)
+
+
+@pytest.mark.parametrize(
+    ("failures", "runs", "records", "done"),
+    [
+        (2, 5, [[(1, 1, 1)] * 3 + [(1, 1, 0)] * 2, [(1, 1, 1)]], True),
+        (2, 5, [[(1, 1, 1)] * 2 + [(1, 1, 0)] * 3, [(1, 1, 1)]], False),  # 3 open-room failures
+        (2, 5, [[(1, 1, 1)] * 4, [(1, 1, 1)]], False),  # 4 evaluations of 5
+        (-1, 3, [[(1, 1, 0)] + [(1, 1, 1)] * 3, [(1, 1, 0)]], True),  # the first rule: 3 in a row
+        (-1, 3, [[(1, 1, 1)] * 2 + [(1, 1, 0)] + [(1, 1, 1)] * 2], False),
+    ],
+)
+def test_a_population_converges_on_a_certifying_record(failures, runs, records, done):
+    p = _ltl(converge_runs=runs, converge_failures=failures)
+    s = population.Settings(("a", "b", "c"), 1, len(records), 0.05, 1, None)
+    q = _population(records, p)
+    population.close_generation(q, s, p)
+    assert q.done is done
+    assert q.history[-1]["best_record"] == max(r.certified(p.ltl) for r in q.robots)
+
+
+def test_the_champion_with_the_longest_record_survives_a_fitter_newcomer():
+    # a newcomer's one lucky run (goal everywhere, fast) must not end the record of a robot
+    # four evaluations along with two open-room failures (its mean is worse)
+    p = _ltl(converge_runs=5, converge_failures=2, elite=1)
+    q = _population([[(1, 1, 1), (1, 1, 0), (1, 1, 1), (1, 1, 0)], [(1, 1, 1)], [(1, 0, 0)]], p)
+    champion, newcomer = q.robots[0], q.robots[1]
+    champion.task_time, newcomer.task_time = 400.0, 50.0
+    champion.selection, newcomer.selection = 400.0, 50.0
+    nxt = ga.next_generation(q.robots, p, 0.05, np.random.default_rng(1))
+    kept = [r.behaviours for r in nxt if r.due]
+    assert kept == [newcomer.behaviours, champion.behaviours]
+    assert q.chosen(p.ltl) is champion
+
+
+def _kept(q: population.Population, p, times: tuple[float, ...]) -> list:
+    """The behaviours next_generation carries over when q's robots have these mean times."""
+    for r, t in zip(q.robots, times, strict=True):
+        r.task_time = r.selection = t
+    nxt = ga.next_generation(q.robots, p, 0.05, np.random.default_rng(1))
+    return [r.behaviours for r in nxt if r.due]
+
+
+def test_a_record_that_failed_one_world_twice_yields_to_a_newcomer_at_every_goal():
+    # within the bound, but no goal in every world yet: less likely to be certified than a
+    # robot that reached the goal everywhere once (Robot.rank)
+    p = _ltl(converge_runs=5, converge_failures=2, elite=1)
+    q = _population([[(1, 1, 0), (1, 1, 0)], [(1, 1, 1)], [(0, 0, 0)]], p)
+    old, newcomer = q.robots[0], q.robots[1]
+    assert _kept(q, p, (100.0, 120.0, 50.0)) == [q.robots[2].behaviours, newcomer.behaviours]
+    assert q.chosen(p.ltl) is newcomer and old.certified(p.ltl) == 2
+
+
+def test_a_record_with_a_goal_everywhere_and_a_failure_outranks_a_newcomer():
+    # the same goals in every world, more evaluations: the newcomer's one goal may be luck
+    p = _ltl(converge_runs=5, converge_failures=2, elite=1)
+    q = _population([[(1, 1, 1), (1, 1, 0)], [(1, 1, 1)], [(0, 0, 0)]], p)
+    old, newcomer = q.robots[0], q.robots[1]
+    assert _kept(q, p, (500.0, 60.0, 900.0)) == [newcomer.behaviours, old.behaviours]
+    assert q.chosen(p.ltl) is old
+
+
 def test_an_elite_keeps_the_mean_of_its_evaluations():
     r = ga.Robot([])
     row = ga.behaviour_row(_b(0, 2, 100))
@@ -137,6 +259,12 @@ def test_a_time_out_scores_the_limit_plus_the_route_it_did_not_cover():
     assert r.cost(1.0) == pytest.approx(600.0 * math.exp(w * 0.25) + 2.0)
     done = ga.Robot([], task_time=599.0, collisions=0, status="goal", progress=1.0)
     assert done.cost(1.0) < ga.Robot([], 600.0, 0, "timeout", progress=0.99).cost(1.0)
+
+
+def test_route_progress_of_a_start_at_the_goal_edge_is_zero_not_a_crash():
+    assert evaluation.route_progress(2.0, 0.5) == 0.75
+    assert evaluation.route_progress(2.0, 3.0) == 0.0  # never nearer than at the start
+    assert evaluation.route_progress(0.0, 0.0) == 0.0  # re-placed next to the goal zone
 
 
 def test_route_measures_the_way_through_the_doors_not_the_straight_line():
@@ -189,11 +317,15 @@ def test_an_elite_rerun_replaces_no_behaviour(short_params):
     strip = lambda bs: [dataclasses.replace(b, score=0.0) for b in bs]  # noqa: E731
     assert strip(kept) == strip(robot.behaviours)  # only the scores moved
     # the evolution asks for it: a robot's first evaluation replaces, an elite's does not
-    s = ga.Settings((TRAINING,), 1, 2, 0.05, 3, short_params)
-    pops = ga.initial_populations(s, p)
+    s = population.Settings((TRAINING,), 1, 2, 0.05, 3, short_params)
+    pops = population.initial_populations(s, p)
     pops[0].robots[1].evaluations = 1  # an elite carried over, due again
     tasks = evolve._tasks(s, pops, p)
     assert [t["replace"] for t in tasks] == [True, False]
+    # with --vary unseen no run replaces: the GA alone searches "target unseen"
+    searched = dataclasses.replace(s, start=str(ROOMS), vary="unseen")
+    pops = population.initial_populations(searched, p)
+    assert not any(t["replace"] for t in evolve._tasks(searched, pops, p))
 
 
 # -- the command -----------------------------------------------------------------------------
@@ -202,11 +334,11 @@ def _evolve(out: Path, params: str, *extra: str, timeout: float = 240):
 
 
 @pytest.mark.slow
-def test_small_evolution_writes_a_genome_and_is_repeatable_from_its_seed(tmp_path, short_params):
-    one = tmp_path / "one.txt"
+def test_small_evolution_writes_a_genome_and_is_repeatable_from_its_seed(
+    tmp_path, short_params, evolved
+):
+    one, r1 = evolved
     two = tmp_path / "two.txt"
-    r1 = _evolve(one, short_params, "--workers", "1")
-    assert r1.returncode == 0, r1.stderr
     r2 = _evolve(two, short_params, "--workers", "2")
     assert r2.returncode == 0, r2.stderr
     text = one.read_text()
@@ -217,15 +349,14 @@ def test_small_evolution_writes_a_genome_and_is_repeatable_from_its_seed(tmp_pat
     assert g.n == 2 and all(len(s.behaviours) == 8 for s in g.sets)
     assert "# command: zenstage evolve --world" in text and "--seed 3" in text
     assert "# zenstage 0.1.0" in text
-    assert (tmp_path / "one.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert not (tmp_path / "one.txt.checkpoint").exists()
+    assert one.with_suffix(".png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert not one.with_name("one.txt.checkpoint").exists()
     assert "evolve: population 0: best t" in r1.stdout
 
 
 @pytest.mark.slow
-def test_interrupted_evolution_resumes_to_the_same_file(tmp_path, short_params):
-    whole = tmp_path / "whole.txt"
-    assert _evolve(whole, short_params, "--workers", "1").returncode == 0
+def test_interrupted_evolution_resumes_to_the_same_file(tmp_path, short_params, evolved):
+    whole = evolved[0]
     cut = tmp_path / "cut.txt"
     ckpt = tmp_path / "cut.txt.checkpoint"
     cmd = [*ZENSTAGE, "evolve", *SMALL, "--params", short_params, "--out", str(cut)]
@@ -249,9 +380,9 @@ def test_interrupted_evolution_resumes_to_the_same_file(tmp_path, short_params):
 
 
 @pytest.mark.slow
-def test_a_finished_evolution_is_done_unless_forced(tmp_path, short_params):
+def test_a_finished_evolution_is_done_unless_forced(tmp_path, short_params, evolved):
     out = tmp_path / "g.txt"
-    assert _evolve(out, short_params, "--workers", "1").returncode == 0
+    out.write_text(evolved[0].read_text())
     first = out.read_text()
     assert "# fingerprint: {" in first
     again = _evolve(out, short_params, "--workers", "1", timeout=60)
@@ -272,7 +403,8 @@ def test_a_finished_evolution_is_done_unless_forced(tmp_path, short_params):
     # --force evolves again, to the same result
     forced = _evolve(out, short_params, "--workers", "1", "--force")
     assert forced.returncode == 0 and "evolve: population 0" in forced.stdout
-    assert out.read_text() == first
+    strip = lambda t: [ln for ln in t.splitlines() if not ln.startswith("# command")]  # noqa: E731
+    assert strip(out.read_text()) == strip(first)  # the command line names another --params
 
 
 def _evaluations_shown(bar: str) -> bool:
@@ -320,8 +452,10 @@ def test_a_checkpoint_of_another_evolution_is_refused_in_one_line(tmp_path, shor
     out = tmp_path / "g.txt"
     ckpt = tmp_path / "g.txt.checkpoint"
     world = common.resolve_world("worlds/training.world")
-    s = ga.Settings((world,), 2, 4, 0.05, 99, short_params)
-    checkpoint.save_checkpoint(ckpt, s, ga.initial_populations(s, params_mod.load(short_params)))
+    s = population.Settings((world,), 2, 4, 0.05, 99, short_params)
+    checkpoint.save_checkpoint(
+        ckpt, s, population.initial_populations(s, params_mod.load(short_params))
+    )
     r = _evolve(out, short_params)
     assert r.returncode == 2
     assert r.stderr.count("\n") == 1 and "checkpoint of another evolution" in r.stderr
@@ -352,10 +486,9 @@ def test_a_malformed_world_is_one_line_naming_the_file(tmp_path, write_world):
 
 
 @pytest.mark.slow
-def test_dask_cluster_gives_the_same_genome(tmp_path, short_params):
+def test_dask_cluster_gives_the_same_genome(tmp_path, short_params, evolved):
     distributed = pytest.importorskip("distributed")
-    local = tmp_path / "local.txt"
-    assert _evolve(local, short_params, "--workers", "1").returncode == 0
+    local = evolved[0]
     with distributed.LocalCluster(
         n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
     ) as cluster:
@@ -380,11 +513,11 @@ ROOMS = ROOT / "genomes" / "epuck-rooms.txt"
 
 def test_a_started_population_holds_its_set_and_variants_with_a_new_search():
     p = params_mod.defaults()
-    s = ga.Settings((TRAINING,), 3, 10, 0.05, 4, None, str(ROOMS))
+    s = population.Settings((TRAINING,), 3, 10, 0.05, 4, None, str(ROOMS))
     sets = genome_mod.read(ROOMS, p).sets
-    pops = ga.initial_populations(s, p)
+    pops = population.initial_populations(s, p)
     robots = [q.robots for q in pops]
-    assert robots == [q.robots for q in ga.initial_populations(s, p)]  # from the seed alone
+    assert robots == [q.robots for q in population.initial_populations(s, p)]  # from the seed alone
     for q in pops:
         own = list(sets[q.index].behaviours)
         assert q.robots[0].behaviours == own and len(q.robots) == 10
@@ -394,22 +527,41 @@ def test_a_started_population_holds_its_set_and_variants_with_a_new_search():
             assert r.behaviours[0].score == p.ltl.initial_score
         shared = [sum(a == b for a, b in zip(r.behaviours, own, strict=True)) for r in q.robots]
         assert np.mean(shared[1:]) >= 4  # of 7: each kept with probability 0.95^7 = 0.7
-    exact = ga.initial_populations(dataclasses.replace(s, mutation=0.0), p)
+    exact = population.initial_populations(dataclasses.replace(s, mutation=0.0), p)
     assert all(r.behaviours[1:] == list(sets[0].behaviours[1:]) for r in exact[0].robots)
-    random_start = ga.initial_populations(dataclasses.replace(s, start=None), p)
+    random_start = population.initial_populations(dataclasses.replace(s, start=None), p)
     assert random_start[0].robots[0].behaviours != pops[0].robots[0].behaviours
+
+
+def test_vary_unseen_keeps_the_start_sets_other_seven_in_every_generation():
+    p = params_mod.defaults()
+    s = population.Settings((TRAINING,), 2, 8, 1.0, 4, None, str(ROOMS), "unseen")
+    sets = genome_mod.read(ROOMS, p).sets
+    for q in population.initial_populations(s, p):
+        own = list(sets[q.index].behaviours)
+        assert all(r.behaviours[1:] == own[1:] for r in q.robots)  # mutation 1.0: still kept
+        assert len({r.behaviours[0] for r in q.robots}) == 8
+        for k, r in enumerate(q.robots):  # as if evaluated, so a generation can be bred
+            r.task_time, r.collisions, r.status, r.evaluations = 100.0 + k, 0, "timeout", 1
+        children = ga.next_generation(q.robots, p, 1.0, q.rng, s.varied)
+        assert all(c.behaviours[1:] == own[1:] for c in children)
+        assert sum(c.behaviours[0] not in {r.behaviours[0] for r in q.robots} for c in children) > 4
+    # without it every behaviour mutates (the rate 1.0 redraws all)
+    every = population.initial_populations(dataclasses.replace(s, vary="all"), p)
+    assert all(r.behaviours[1:] != list(sets[0].behaviours[1:]) for r in every[0].robots[1:])
 
 
 def test_a_checkpoint_from_before_start_resumes(tmp_path):
     p = params_mod.defaults()
-    s = ga.Settings((TRAINING,), 2, 4, 0.05, 9, None)
+    s = population.Settings((TRAINING,), 2, 4, 0.05, 9, None)
     ckpt = tmp_path / "g.txt.checkpoint"
-    checkpoint.save_checkpoint(ckpt, s, ga.initial_populations(s, p))
+    checkpoint.save_checkpoint(ckpt, s, population.initial_populations(s, p))
     data = json.loads(ckpt.read_text())
-    del data["settings"]["start"]  # as written before --start existed
+    del data["settings"]["start"]  # as written before --start and --vary existed
+    del data["settings"]["vary"]
     ckpt.write_text(json.dumps(data))
     loaded = checkpoint.load_checkpoint(ckpt, s)
-    assert [q.robots for q in loaded] == [q.robots for q in ga.initial_populations(s, p)]
+    assert [q.robots for q in loaded] == [q.robots for q in population.initial_populations(s, p)]
     with pytest.raises(common.UserError, match="start None"):
         checkpoint.load_checkpoint(ckpt, dataclasses.replace(s, start=str(ROOMS)))
 
@@ -436,6 +588,8 @@ def test_start_is_in_the_header_and_a_bad_start_is_one_line(tmp_path, short_para
         r = _evolve(out, short_params, "--start", start, "--force")
         assert r.returncode == 2 and message in r.stderr, r.stderr
         assert r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
+    r = _evolve(out, short_params, "--vary", "unseen", "--force")
+    assert r.returncode == 2 and "--vary unseen needs --start" in r.stderr, r.stderr
 
 
 # -- the shipped genome ----------------------------------------------------------------------
@@ -505,6 +659,7 @@ def test_the_shipped_genome_is_done_by_its_documented_command():
     r = run_cli(
         "evolve", "--seed", "1", "--size", "20",
         "--world", "worlds/training.world", "worlds/training-mirror.world",
+        "--params", "genomes/rooms-rule.toml",
         "--out", str(ROOT / "genomes" / "epuck-evolved.txt"), timeout=120,
     )  # fmt: skip
     assert r.returncode == 0, r.stderr

@@ -240,11 +240,7 @@ def test_mutual_tls(server, tmp_path, certs):
 
 # -- access control: each client only its own robot -------------------------------------------
 def test_access_control_example_keeps_each_client_to_its_robot(server, tmp_path):
-    # the example as shipped, its paths made absolute for this test's working directory
-    text = (EXAMPLE / "acl-server.json5").read_text()
-    text = text.replace('"client/examples/zenoh/users.txt"', json.dumps(str(EXAMPLE / "users.txt")))
-    text = text.replace('listen: { endpoints: ["tcp/127.0.0.1:7447"] },', "")
-    srv = server(DUO, "--zenoh-config", _json_text(tmp_path / "acl.json5", text))
+    srv = server(DUO, "--zenoh-config", _acl_example(tmp_path))
     alice, bob = str(EXAMPLE / "alice.json5"), str(EXAMPLE / "bob.json5")
     assert _drive(srv.endpoint, alice, "r0") > 0.2  # alice drives r0
     a = PlayerClient(connect=srv.endpoint, robot="r0", zenoh_config=alice, timeout=10.0)
@@ -266,6 +262,44 @@ def test_access_control_example_keeps_each_client_to_its_robot(server, tmp_path)
         a.close()
     assert any("is not its robot's" in k or "r1/position2d/0/cmd" in k for k in stats["dropped"])
     assert _drive(srv.endpoint, bob, "r1") > 0.2  # bob drives r1
+
+
+def test_a_client_the_access_control_refuses_says_so_at_once(server, tmp_path):
+    """alice on bob's robot: Zenoh's access control drops her puts without a word, so the
+    server waited for her ready marks and she said "no data" after 30 s (Read's timeout); now
+    one line saying she was refused, about 1 s after her first waiting Read."""
+    srv = server(DUO, "--zenoh-config", _acl_example(tmp_path))
+    alice = str(EXAMPLE / "alice.json5")
+    c = PlayerClient(connect=srv.endpoint, robot="r1", zenoh_config=alice, timeout=10.0)
+    try:
+        pp = Position2dProxy(c)
+        c.Read()  # the state found on connecting: no ready mark yet
+        pp.SetSpeed(0.3, 0.0)
+        t0 = time.monotonic()
+        with pytest.raises(PlayerError) as e:
+            c.Read()  # sends the ready mark the router drops, waits for a step
+        took = time.monotonic() - t0
+    finally:
+        c.close()
+    print(f"refused {took:.2f} s after the Read began")
+    msg = e.value.GetErrorStr()
+    assert "\n" not in msg and msg.startswith("refused by the server's access control")
+    assert "duo/r1/ready" in msg and "user 'alice'" in msg
+    assert took < 10.0  # was 30 s; measured 0.94-0.97 s (0.5 s, a second ask 0.3 s later)
+    # the command line says it in one line (its wall time is mostly Python starting up)
+    wander = str(ROOT / "client/examples/wander.py")
+    r = run_cli("run", wander, "--robot", "r1", "--connect", srv.endpoint, "--zenoh-config", alice)
+    assert r.returncode != 0 and r.stderr.count("\n") == 1, r.stderr
+    assert "refused by the server's access control" in r.stderr
+    assert _drive(srv.endpoint, alice, "r0") > 0.2  # and her own robot she still drives
+
+
+def _acl_example(tmp_path: Path) -> str:
+    """The access-control example as shipped, its paths made absolute for the test."""
+    text = (EXAMPLE / "acl-server.json5").read_text()
+    text = text.replace('"client/examples/zenoh/users.txt"', json.dumps(str(EXAMPLE / "users.txt")))
+    text = text.replace('listen: { endpoints: ["tcp/127.0.0.1:7447"] },', "")
+    return _json_text(tmp_path / "acl.json5", text)
 
 
 def _json_text(path: Path, text: str) -> str:

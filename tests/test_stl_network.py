@@ -160,3 +160,22 @@ def test_link_matrix_follows_reinforcement():
         _S, w, st, su, _a = net.match(j)
         assert st == pytest.approx(list(P @ idio[w]))
         assert su == pytest.approx(list(idio @ P[w]))
+
+
+def test_a_search_that_finds_nothing_costs_target_unfound_per_cycle():
+    # [reinforcement] target_unfound (zenstage's, issue 23): 0 is the spec's silence
+    import dataclasses as dc
+
+    from zenstage.client.stl import params as params_mod
+    from zenstage.client.stl.antigens import TARGET_UNSEEN
+    from zenstage.client.stl.reinforcement import reward
+    from zenstage.client.stl.sensing import BLOB_CENTRE, NO_BLOB, BlobInfo
+
+    table = params_mod.defaults().reinforcement
+    assert table.target_unfound == 0.0
+    args = (TARGET_UNSEEN, TARGET_UNSEEN, NO_BLOB, NO_BLOB, 0, False, True)
+    assert reward(*args, table, 0.1) == 0.0
+    costly = dc.replace(table, target_unfound=-2.0)
+    assert reward(*args, costly, 0.1) == -2.0
+    found = (TARGET_UNSEEN, 1, NO_BLOB, BlobInfo(True, BLOB_CENTRE, 40.0), 0, False, True)
+    assert reward(*found, costly, 0.1) == costly.target_found

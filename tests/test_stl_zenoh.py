@@ -165,7 +165,7 @@ def test_cli_unwritable_log(tmp_path: Path):
         "--log",
         str(tmp_path / "no" / "such" / "dir.jsonl"),
     )
-    assert "dir.jsonl: No such file or directory" in err
+    assert "--log must be in an existing folder" in err and "dir.jsonl" in err
 
 
 @pytest.mark.slow

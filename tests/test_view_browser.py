@@ -35,6 +35,10 @@ def _browser():
 
 #: what S1 looks like in the viewer: its walls (Stage's gray30) and its goal zone (green)
 WALL_RGB, GOAL_RGB = (77, 77, 77), (0, 200, 0)
+#: pixels of each that say the world is drawn. Rerun lays its views out by itself, and the
+#: world's view shrinks when more views come up: 8,915 wall and 405 goal pixels here, 2,741 and
+#: 61 in one CI run; the loading screen has none of either.
+WALL_PX, GOAL_PX = 1000, 25
 
 
 def _drawn(png: bytes) -> tuple[int, int]:
@@ -76,10 +80,11 @@ def test_the_web_viewer_shows_the_world(server, tmp_path):
             while time.monotonic() < deadline:
                 time.sleep(5)
                 wall, goal = _drawn(page.screenshot(path=str(shot)))
-                if wall > 2000 and goal > 100:
+                if wall > WALL_PX and goal > GOAL_PX:
                     break
             b.close()
-        assert wall > 2000 and goal > 100, f"no world drawn ({wall} wall, {goal} goal pixels)"
+        drawn = wall > WALL_PX and goal > GOAL_PX
+        assert drawn, f"no world drawn ({wall} wall, {goal} goal pixels)"
         if os.environ.get("ZENSTAGE_SAVE_SCREENSHOT"):  # the README's picture
             shutil.copy(shot, ROOT / "docs" / "viewer.png")
     finally:

@@ -13,10 +13,11 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ..client.options import said
 from ..server.sim.worldfile import WorldFileError
 from . import commands
 from .bench import commands as bench
-from .common import EXIT_USER_ERROR, version
+from .common import EXIT_USER_ERROR, UserError, version
 from .experiment import commands as experiment
 from .viewing import commands as viewing
 from .worldgen import commands as worldgen
@@ -25,6 +26,7 @@ from .worldgen import commands as worldgen
 #: options are beside its code, in the ``commands`` module of its folder).
 COMMANDS = (
     commands.add_render,
+    commands.add_info,
     commands.add_sim,
     commands.add_serve,
     commands.add_run,
@@ -59,7 +61,7 @@ class Parser(argparse.ArgumentParser):
     """argparse with a one-line error: ``zenstage COMMAND: what is wrong`` and exit 2."""
 
     def error(self, message: str):  # noqa: D401 - argparse's hook
-        print(f"{self.prog}: {message} (see {self.prog} --help)", file=sys.stderr)
+        print(f"{self.prog}: {said(message)} (see {self.prog} --help)", file=sys.stderr)
         raise SystemExit(EXIT_USER_ERROR)
 
 
@@ -90,6 +92,9 @@ def main(argv: list[str] | None = None) -> int:
         return args.func(args)
     except WorldFileError as e:
         print(str(e), file=sys.stderr)
+        return EXIT_USER_ERROR
+    except UserError as e:  # a command's one line that its own code did not print
+        print(f"zenstage {args.command}: {e}", file=sys.stderr)
         return EXIT_USER_ERROR
     except KeyError as e:
         print(f"zenstage: {e.args[0]}", file=sys.stderr)

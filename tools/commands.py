@@ -1,5 +1,5 @@
-"""The commands of ``tools/`` itself: render, sim, serve and run (their code is here), and the
-options of demo (its code: ``demo.py``) and evolve (``evolve.py``).
+"""The commands of ``tools/`` itself: render, sim and serve (their code is here), and the
+options of run (its code: ``controller.py``), demo (``demo.py``) and evolve (``evolve.py``).
 
 Each ``add_X(command)`` adds command X's parser to ``zenstage`` (``cli.py`` lists them in
 order). A command's code is imported only when it runs, so ``zenstage --help`` loads none of it.
@@ -10,8 +10,18 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ..client.exitcodes import for_cli
+from ..client.options import (
+    count,
+    finite_float,
+    number,
+    positive_int,
+    probability,
+    seconds,
+    seed_int,
+)
+from ..client.options import writable_output as output
 from .common import EXIT_USER_ERROR, GENOME_HELP, Command, add_run_options
+from .controller import add_controller_options
 
 PROGRESS_HELP = (
     "show sim time, steps/s and x real time on stderr (default: when stderr is a terminal)"
@@ -40,11 +50,24 @@ def cmd_render(args: argparse.Namespace) -> int:
 def add_render(command: Command) -> None:
     r = command("render", "draw a world file to a PNG")
     r.add_argument("world", help="a Stage world file")
-    r.add_argument("-o", "--output", default="world.png", help="the PNG to write")
-    r.add_argument("--seed", type=int, default=0, help="layout seed (place_random worlds)")
+    r.add_argument("-o", "--output", type=output(".png"), default="world.png", help="the PNG")
+    r.add_argument("--seed", type=seed_int, default=0, help="layout seed (place_random worlds)")
     r.add_argument("--sensors", action="store_true", help="draw rays, blobs and camera images")
     r.add_argument("-q", "--quiet", action="store_true", help="do not print warnings")
     r.set_defaults(func=cmd_render)
+
+
+def cmd_info(args: argparse.Namespace) -> int:
+    from . import info
+
+    return info.main(args)
+
+
+def add_info(command: Command) -> None:
+    i = command("info", "each robot's devices, their indices and poses, from a world file")
+    i.add_argument("world", help="a Stage world file")
+    i.add_argument("--seed", type=seed_int, default=0, help="layout seed (place_random worlds)")
+    i.set_defaults(func=cmd_info)
 
 
 def cmd_sim(args: argparse.Namespace) -> int:
@@ -93,18 +116,18 @@ def cmd_sim(args: argparse.Namespace) -> int:
 def add_sim(command: Command) -> None:
     s = command("sim", "step a world headless with constant robot speeds")
     s.add_argument("world", help="a Stage world file")
-    s.add_argument("--steps", type=int, default=100, help="steps of interval_sim to run")
+    s.add_argument("--steps", type=count, default=100, help="steps of interval_sim to run")
     s.add_argument(
         "--speed",
-        type=float,
+        type=finite_float,
         nargs=2,
         default=(0.0, 0.0),
         metavar=("V", "W"),
         help="forward speed (m/s) and turn rate (rad/s) given to every robot",
     )
     s.add_argument("--robot", action="append", help="only drive this robot (repeatable)")
-    s.add_argument("--seed", type=int, default=0, help="seed of every random choice")
-    s.add_argument("-o", "--output", help="also write a PNG of the final state")
+    s.add_argument("--seed", type=seed_int, default=0, help="seed of every random choice")
+    s.add_argument("-o", "--output", type=output(".png"), help="also write a PNG of the end")
     s.add_argument("-q", "--quiet", action="store_true", help="do not print warnings")
     s.add_argument("--progress", action=argparse.BooleanOptionalAction, help=PROGRESS_HELP)
     s.set_defaults(func=cmd_sim)
@@ -145,6 +168,8 @@ def cmd_serve(args: argparse.Namespace) -> int:
             else "free-running, as fast as possible"
         )
     )
+    # what quit_time does: Stage quits there; a lockstep server stays, as a Player server does
+    mode += ", stays after quit_time" if opts.sync or opts.stay else ", stops at quit_time"
     print(
         f'zenstage serve: world {w.path} as "{svc.prefix}" on {svc.endpoints} ({mode}, '
         f"seed {w.seed})"
@@ -191,94 +216,45 @@ def add_serve(command: Command) -> None:
     mode = v.add_mutually_exclusive_group()
     mode.add_argument("--sync", action="store_true", help="lockstep with the clients (the default)")
     mode.add_argument(
-        "--speedup", type=float, help="free-running at this multiple of real time (<= 0: max)"
+        "--speedup",
+        type=finite_float,
+        help="free-running at this multiple of real time (<= 0: max)",
     )
-    v.add_argument("--seed", type=int, default=0, help="seed of every random choice")
+    v.add_argument("--seed", type=seed_int, default=0, help="seed of every random choice")
     v.add_argument("--zenoh-config", help="a Zenoh JSON5 config file (routers, TLS, ACL)")
-    v.add_argument("--stay", action="store_true", help="free-running: keep serving after quit_time")
-    v.add_argument("--quit-time", type=float, help="episode limit in s (none given: the world's)")
+    v.add_argument(
+        "--stay",
+        action="store_true",
+        help="free-running: keep serving after quit_time, where Stage quits (a lockstep server "
+        "always stays, as a Player server does: the next client starts a fresh episode)",
+    )
+    v.add_argument("--quit-time", type=seconds, help="episode limit in s (none given: the world's)")
     v.add_argument("-q", "--quiet", action="store_true", help="do not print warnings")
     v.add_argument("--progress", action=argparse.BooleanOptionalAction, help=PROGRESS_HELP)
     v.set_defaults(func=cmd_serve)
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    import importlib.util
+    from . import controller
 
-    from ..proxies import PlayerClient, PlayerError
-
-    path = args.controller
-    if args.show_help:  # the STL controller's options follow the run options
-        args.parser.print_help()
-        if path == "stl":
-            from ..client.stl.run import parser as stl_parser
-
-            print()
-            stl_parser().print_help()
-        return 0
-    if path is None:
-        print(
-            "zenstage run: give a controller (PATH.py or stl; see zenstage run --help)",
-            file=sys.stderr,
-        )
-        return EXIT_USER_ERROR
-    if path == "stl":  # the paper's controller: zenstage run stl --genome FILE ...
-        from ..client.stl.run import main as stl_main
-
-        return stl_main(args)
-    spec = importlib.util.spec_from_file_location("zenstage_controller", path)
-    if spec is None or not path.endswith(".py"):
-        print(
-            f"zenstage: {path}: expected a Python file defining main(client, args)", file=sys.stderr
-        )
-        return EXIT_USER_ERROR
-    try:
-        module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
-    except FileNotFoundError:
-        print(f"zenstage: {path}: no such file", file=sys.stderr)
-        return EXIT_USER_ERROR
-    if not callable(getattr(module, "main", None)):
-        print(f"zenstage: {path}: defines no main(client, args)", file=sys.stderr)
-        return EXIT_USER_ERROR
-    try:
-        client = PlayerClient(
-            robot=args.robot,
-            connect=args.connect,
-            name=args.name,
-            timeout=args.timeout,
-            zenoh_config=args.zenoh_config,
-        )
-    except PlayerError as e:
-        print(f"zenstage: {for_cli(e.GetErrorStr())}", file=sys.stderr)
-        return EXIT_USER_ERROR
-    try:
-        rc = module.main(client, args)
-    except PlayerError as e:
-        print(f"zenstage: {e}", file=sys.stderr)
-        return 1
-    finally:
-        client.close()
-    return int(rc or 0)
+    return controller.main(args)
 
 
 def add_run(command: Command) -> None:
-    u = command("run", "run a controller file defining main(client, args), or stl", add_help=False)
+    u = command(
+        "run",
+        "run a controller file defining main(client, args), or stl",
+        add_help=False,
+        epilog="A controller file may declare its own options with a function "
+        "add_arguments(parser) (argparse); zenstage run FILE.py --help lists them, and an option "
+        "neither it nor zenstage run declares is refused.",
+    )
     u.add_argument(
         "controller",
         nargs="?",
         help="PATH.py, or stl for the paper's immune-network controller (zenstage run stl --help)",
     )
-    u.add_argument(
-        "-h", "--help", action="store_true", dest="show_help", help="show this help and exit"
-    )
-    u.add_argument("--robot", help="robot name (none given: the only robot)")
-    u.add_argument("--connect", help="server endpoint (none given: tcp/127.0.0.1:7447)")
-    u.add_argument("--name", help="server name (key prefix) if several share the endpoint")
-    u.add_argument("--timeout", type=float, default=2.0, help="seconds to find the server")
-    u.add_argument("--zenoh-config", help="a Zenoh JSON5 config file (credentials, TLS)")
-    u.add_argument("--steps", type=int, default=0, help="stop after this many steps (0: episode)")
-    u.add_argument("--seed", type=int, default=0, help="seed for the controller's own choices")
+    add_controller_options(u)
     u.set_defaults(func=cmd_run, parser=u)
 
 
@@ -293,11 +269,18 @@ def add_demo(command: Command) -> None:
     d.add_argument("--world", help="world file (none given: worlds/s1.world)")
     d.add_argument("--genome", help=GENOME_HELP)
     d.add_argument("--mode", default="idiotypic", help="idiotypic, rl, single or random")
-    d.add_argument("--steps", type=int, default=0, help="stop after this many cycles (0: episode)")
-    d.add_argument("--seed", type=int, default=1, help="seed of the world and the controller")
-    d.add_argument("-o", "--output", default="demo-trail.png", help="the trail picture (PNG)")
     d.add_argument(
-        "--record", metavar="FILE.rrd", help="also a Rerun recording of the world and the mind"
+        "--steps", type=count, default=0, help="stop after this many cycles (0: episode)"
+    )
+    d.add_argument("--seed", type=seed_int, default=1, help="seed of the world and the controller")
+    d.add_argument(
+        "-o", "--output", type=output(".png"), default="demo-trail.png", help="the trail (PNG)"
+    )
+    d.add_argument(
+        "--record",
+        type=output(".rrd"),
+        metavar="FILE.rrd",
+        help="also a Rerun recording of the world and the mind",
     )
     d.set_defaults(func=cmd_demo)
 
@@ -322,11 +305,25 @@ def add_evolve(command: Command) -> None:
         help="grow population k from set k of this genetic sequence file (the set, and variants "
         "with a new 'target unseen' behaviour) instead of random robots",
     )
-    e.add_argument("--populations", type=int, default=5, help="n, populations (one set each)")
-    e.add_argument("--size", type=int, default=10, help="x, robots per population")
-    e.add_argument("--mutation", type=float, default=0.05, help="per-attribute mutation rate")
-    e.add_argument("--seed", type=int, default=0, help="seed of every random choice")
-    e.add_argument("--out", default="epuck-evolved.txt", help="the genetic sequence file")
+    e.add_argument(
+        "--vary",
+        choices=("all", "unseen"),
+        default="all",
+        help="the behaviours mutation redraws: all, or (with --start) only 'target unseen', so "
+        "every robot keeps its start set's other seven",
+    )
+    e.add_argument(
+        "--populations", type=positive_int, default=5, help="n, populations (one set each)"
+    )
+    e.add_argument("--size", type=number(int, least=2), default=10, help="x, robots per population")
+    e.add_argument("--mutation", type=probability, default=0.05, help="per-attribute mutation rate")
+    e.add_argument("--seed", type=seed_int, default=0, help="seed of every random choice")
+    e.add_argument(
+        "--out",
+        type=output(".txt"),
+        default="epuck-evolved.txt",
+        help="the genetic sequence file (and its plot beside it, .png)",
+    )
     e.add_argument(
         "--force",
         action="store_true",

@@ -24,6 +24,7 @@ from ..client.exitcodes import (  # noqa: F401  (re-exported: every command's on
     EXIT_USER_ERROR,
     UserError,
 )
+from ..client.options import dask_address, positive_int
 
 ROOT = Path(__file__).resolve().parents[1]
 WORLDS = ROOT / "worlds"
@@ -40,8 +41,12 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
     """The options evolve, experiment and calibrate share: parameters, where the runs go."""
     p.add_argument("--params", help="a TOML file overriding client/stl/defaults.toml")
     where = p.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, help="local processes (none given: all cores)")
-    where.add_argument("--scheduler", help="a Dask scheduler, e.g. tcp://HOST:8786")
+    where.add_argument(
+        "--workers", type=positive_int, help="local processes (none given: all cores)"
+    )
+    where.add_argument(
+        "--scheduler", type=dask_address, help="a Dask scheduler, e.g. tcp://HOST:8786"
+    )
 
 
 def resolve_world(name: str) -> str:
@@ -91,7 +96,11 @@ def world_digest(file: str) -> str:
 #: Keys added after results were made with them in effect implicitly: at this value a key does
 #: what the code did before it existed, so it leaves a digest as it was (a genome evolved before
 #: the key keeps its fingerprint). (section, key) -> that value.
-BEFORE_KEY = {("ltl", "elite_replaces"): True}
+BEFORE_KEY = {
+    ("ltl", "elite_replaces"): True,
+    ("ltl", "converge_failures"): -1,
+    ("reinforcement", "target_unfound"): 0.0,
+}
 
 
 @functools.cache

@@ -25,7 +25,8 @@ import numpy as np
 
 from ..client.ltl.checkpoint import checkpoint_path, load_checkpoint
 from ..client.ltl.evolve import DEFAULT_WORLDS, Result, evolve
-from ..client.ltl.ga import FITNESS_SCALE_S, Settings, fitness
+from ..client.ltl.ga import FITNESS_SCALE_S, fitness
+from ..client.ltl.population import Settings
 from ..client.stl import genome as genome_mod
 from ..client.stl import params as params_mod
 from .common import (
@@ -67,6 +68,8 @@ def command_line(s: Settings, out: Path) -> str:
         args += ["--params", s.params]
     if s.start:
         args += ["--start", s.start]
+    if s.vary != "all":
+        args += ["--vary", s.vary]
     return shlex.join(args)
 
 
@@ -89,6 +92,8 @@ def fingerprint(s: Settings) -> dict:
     }
     if s.start:  # only then, so a file evolved from random robots keeps its fingerprint
         fp["start"] = file_digest(s.start)
+    if s.vary != "all":
+        fp["vary"] = s.vary
     return fp
 
 
@@ -137,11 +142,16 @@ def header(s: Settings, out: Path, res: Result, p: params_mod.Params) -> str:
     ]
     for q in res.populations:
         h = q.history[-1]
+        if p.ltl.converge_failures < 0:
+            record = f"its set did in its last {h['best_streak']} evaluations in a row"
+        else:
+            best = q.chosen(p.ltl)
+            fails = ", ".join(f"{w} {n}" for w, n in sorted(best.fails.items()))
+            record = f"its set ran {best.evaluations} evaluations, failures: {fails}"
         lines.append(
             f"population {q.index}: {q.generation + 1} generations ({q.restarts} restarts), "
             f"best fitness {h['best']:.3f} ({FITNESS_SCALE_S:g} / (t + rho c)), "
-            f"{h['goals']}/{s.size} robots reached the goal in the last; its set did in its "
-            f"last {h['best_streak']} evaluations in a row"
+            f"{h['goals']}/{s.size} robots reached the goal in the last; {record}"
         )
     return "\n".join(lines)
 
@@ -237,8 +247,11 @@ def settings_from(args: argparse.Namespace) -> Settings:
             genome_mod.read(start, params_mod.load(args.params))  # a bad file: one line, now
         except genome_mod.GenomeError as e:
             raise EvolveError(f"--start: {e}") from None
+    vary = getattr(args, "vary", "all")
+    if vary != "all" and start is None:
+        raise EvolveError(f"--vary {vary} needs --start: random robots have no skills to keep")
     return Settings(
-        worlds, args.populations, args.size, args.mutation, args.seed, args.params, start
+        worlds, args.populations, args.size, args.mutation, args.seed, args.params, start, vary
     )
 
 

@@ -1,8 +1,16 @@
-"""A wandering robot: cruise, turn away from the nearer side when the front is blocked, and
-now and then pick a new random turn (the spirit of Stage's ``examples/ctrl/wander.cc``, on a
-sonar ``RangerProxy``). Random choices come from ``--seed``.
+"""A wandering robot: cruise with a slow random drift, veer off a wall beside it, and when the
+way ahead is blocked stop and turn on the spot, always the same way, until it is clear (the
+spirit of Stage's ``examples/ctrl/wander.cc``, on a sonar ``RangerProxy``). Random choices come
+from ``--seed``.
 
 Run: ``zenstage run client/examples/wander.py --robot r0 --seed 3``.
+
+The sonar ring is read as Player numbers a Pioneer's (``docs/controllers.md``): the first half
+is the front arc from left (+90 deg) to right (-90 deg), its middle half looks ahead, its outer
+quarters sideways. The turn keeps its direction until the way ahead is clear by a margin
+(``CLEAR_DISTANCE`` > ``AVOID_DISTANCE``): turning back and forth by the nearer side, as this
+example once did, pinned the robot in a corner (seed 3 in S1: 748 collisions in 900 s; now 0
+for every seed 1-10, ``tests/test_examples.py``). A stall, should one come, backs it off.
 """
 
 from __future__ import annotations
@@ -10,33 +18,57 @@ from __future__ import annotations
 import numpy as np
 from zenstage.proxies import PlayerClient, Position2dProxy, RangerProxy
 
-#: Chosen for a Pioneer: cruise 0.4 m/s (Stage's stest), avoid within 0.6 m.
-CRUISE_SPEED = 0.4  # m/s
+#: Chosen for a Pioneer (S1's 4 m rooms, doors about 1.2 m wide).
+CRUISE_SPEED = 0.4  # m/s (Stage's stest)
+CRUISE_DRIFT = 0.3  # rad/s, the largest random turn while cruising
+NEW_TURN_EVERY = 20  # steps between new random turns
+AVOID_DISTANCE = 0.6  # m: something this close ahead starts a turn on the spot
+CLEAR_DISTANCE = 1.0  # m: ... which goes on until the way ahead is this clear
 AVOID_TURN = 0.8  # rad/s
-AVOID_DISTANCE = 0.6  # m
-NEW_TURN_EVERY = 20  # steps
+SIDE_DISTANCE = 0.35  # m: a wall this close beside the robot ...
+SIDE_TURN = 0.5  # rad/s: ... turns it away this much more
+BACK_SPEED = 0.1  # m/s: stalled, it backs off (if nothing is behind it) while turning
+BACK_STEPS = 10
+REAR_CLEAR = 0.3  # m
 
 
 class Wander:
-    """The policy alone: ranges in, (speed, turn rate) out."""
+    """The policy alone: ranges (and the stall flag) in, (speed, turn rate) out."""
 
     def __init__(self, seed: int = 0) -> None:
         self.rng = np.random.default_rng(seed)
         self.turn = 0.0
         self.steps = 0
+        self.spin = 0  # +1 turning left, -1 right, 0 cruising
+        self.backing = 0
 
-    def __call__(self, ranges: np.ndarray) -> tuple[float, float]:
-        n = len(ranges)
-        front = ranges[: n // 2] if n >= 8 else ranges
+    def __call__(self, ranges, stalled: bool = False) -> tuple[float, float]:
+        r = np.asarray(ranges, dtype=float)
+        h = len(r) // 2 if len(r) >= 8 else len(r)
+        front, rear = r[:h], r[h:]
+        q = h // 4
+        ahead = (front[q : h - q] if h - 2 * q > 0 else front).min(initial=np.inf)
+        left = front[:q].min(initial=np.inf)
+        right = front[h - q :].min(initial=np.inf)
         self.steps += 1
-        if len(front) and front.min() < AVOID_DISTANCE:
-            half = len(front) // 2
-            left = front[:half].min(initial=np.inf)
-            right = front[half:].min(initial=np.inf)
-            return 0.05, (-AVOID_TURN if left < right else AVOID_TURN)
+        if stalled and not self.backing:
+            self.backing = BACK_STEPS
+            self.spin = self.spin or (1 if left > right else -1)
+        if self.backing:
+            self.backing -= 1
+            back = -BACK_SPEED if rear.min(initial=np.inf) > REAR_CLEAR else 0.0
+            return back, self.spin * AVOID_TURN
+        if self.spin and ahead <= CLEAR_DISTANCE:
+            return 0.0, self.spin * AVOID_TURN
+        self.spin = 0
+        if ahead < AVOID_DISTANCE:  # turn towards the freer half of the front arc
+            freer_left = front[: h // 2].min(initial=np.inf) > front[h // 2 :].min(initial=np.inf)
+            self.spin = 1 if freer_left else -1
+            return 0.0, self.spin * AVOID_TURN
         if self.steps % NEW_TURN_EVERY == 1:
-            self.turn = float(self.rng.uniform(-0.3, 0.3))
-        return CRUISE_SPEED, self.turn
+            self.turn = float(self.rng.uniform(-CRUISE_DRIFT, CRUISE_DRIFT))
+        w = self.turn - SIDE_TURN * (left < SIDE_DISTANCE) + SIDE_TURN * (right < SIDE_DISTANCE)
+        return CRUISE_SPEED, w
 
 
 def main(client: PlayerClient, args) -> int:
@@ -48,7 +80,7 @@ def main(client: PlayerClient, args) -> int:
         client.Read()
         if client.done or (args.steps and steps >= args.steps):
             break
-        pp.SetSpeed(*policy(sp.GetRanges()))
+        pp.SetSpeed(*policy(sp.GetRanges(), bool(pp.GetStall())))
         steps += 1
     ep = client.episode
     print(

@@ -8,7 +8,7 @@ import os
 from pathlib import Path
 
 from ..exitcodes import UserError
-from .ga import Population, Settings
+from .population import Population, Settings
 
 CHECKPOINT_SUFFIX = ".checkpoint"
 CHECKPOINT_VERSION = 2
@@ -44,7 +44,8 @@ def load_checkpoint(path: Path, s: Settings) -> list[Population] | None:
                 f"{path}: checkpoint version {data.get('version')}, expected "
                 f"{CHECKPOINT_VERSION}; delete it to start again"
             )
-        saved = {"start": None, **data["settings"]}  # a checkpoint from before --start
+        # a checkpoint from before --start or --vary
+        saved = {"start": None, "vary": "all", **data["settings"]}
         if saved != s.as_dict():
             diff = ", ".join(
                 f"{k} {saved.get(k)!r} (now {v!r})"

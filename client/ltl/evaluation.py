@@ -61,6 +61,16 @@ def _traced(base: type, world: Any, route: Route, slot: int, stuck_s: float) -> 
     return Traced
 
 
+def route_progress(start: float, nearest: float) -> float:
+    """The fraction of the route from ``start`` (m to the goal) that a robot whose least
+    distance was ``nearest`` covered. A start at the goal zone's edge (the route's 0, within
+    its two-cell reach, where the open room's re-placement can put a robot) has no route to
+    cover: 0."""
+    if start <= 0.0:
+        return 0.0
+    return max(0.0, 1.0 - min(nearest, start) / start)
+
+
 def evaluate(task: dict) -> dict:
     """Run one robot in each of its worlds (in-process) and return its outcome and behaviours.
 
@@ -153,7 +163,7 @@ def _evaluate_in(
         out = loop.run(bot, g, p, RL, seed, after_reinforce=replace_poor)
     finally:
         client.close()
-    progress = 1.0 if out.status == "goal" else max(0.0, 1.0 - min(bot.nearest, start) / start)
+    progress = 1.0 if out.status == "goal" else route_progress(start, bot.nearest)
     net = out.network
     final = [
         dataclasses.replace(b, score=round(net.scores[0][j], 3))

@@ -17,12 +17,14 @@ behaviour per antigen. A generation:
    behaviour, or, when both parents' behaviours have the same type T, their average (numeric
    attributes and score averaged, D from either); then each attribute is set to a random legal
    value with probability ``--mutation``;
-4. a population stops when one of its robots has reached the goal in every world in each of
-   its last ``[ltl] converge_runs`` evaluations, or after ``[ltl] max_generations``; an attempt
+4. a population stops when one of its robots has run ``[ltl] converge_runs`` evaluations and
+   failed in no world more than ``converge_failures`` times (-1: reached the goal in every
+   world in each of its last converge_runs evaluations), or after ``[ltl] max_generations``;
+   an attempt
    that has not reached the goal within ``[ltl] restart_generations`` starts again from new
    random robots.
 
-That robot (or, at the generation limit, the one with the longest such run, else the fittest)
+That robot (or, at the generation limit, the one with the longest such record, else the fittest)
 of each population becomes one set of the genetic sequence file, its header
 holding the task time and collisions of that robot's evaluation. Evaluations fan out to local
 processes (``--workers``, default all cores) or a Dask cluster (``--scheduler``). After each
@@ -48,7 +50,7 @@ from ..stl import params as params_mod
 from ..stl.genome import BehaviourSet
 from .checkpoint import checkpoint_path, load_checkpoint, save_checkpoint
 from .evaluation import evaluate, make_task
-from .ga import Population, Settings, close_generation, eval_seed, initial_populations
+from .population import Population, Settings, close_generation, eval_seed, initial_populations
 
 #: Every robot runs in all three (chosen): the training world and its mirror image, whose
 #: route runs the other way round, so a one-direction wall follower cannot win; and the open
@@ -80,7 +82,9 @@ class Result:
 def _tasks(s: Settings, pops: list[Population], p: params_mod.Params) -> list[dict]:
     """The evaluations the active populations' new robots need. A robot's first run may
     replace behaviours (the RL-assisted part); an elite's re-run, unless ``[ltl]
-    elite_replaces``, runs its set as it is, so its goals certify the set the file stores."""
+    elite_replaces``, runs its set as it is, so its goals certify the set the file stores.
+    With ``--vary unseen`` no run replaces (chosen): the GA alone searches "target unseen",
+    and a replacement would store a behaviour other than the one evaluated."""
     return [
         make_task(
             [q.index, k],
@@ -88,7 +92,7 @@ def _tasks(s: Settings, pops: list[Population], p: params_mod.Params) -> list[di
             s.params,
             eval_seed(s.seed, q.index, q.generation, k),
             r,
-            replace=r.evaluations == 0 or p.ltl.elite_replaces,
+            replace=s.vary == "all" and (r.evaluations == 0 or p.ltl.elite_replaces),
         )
         for q in pops
         if not q.done
@@ -125,7 +129,7 @@ def evolve(
             progress({"generation_done": True, "populations": pops, "evaluations": n_eval})
     sets = []
     for q in pops:
-        best = q.chosen(p.ltl.rho)
+        best = q.chosen(p.ltl)
         sets.append(
             BehaviourSet(
                 q.index,

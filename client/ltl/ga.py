@@ -1,4 +1,5 @@
-"""The LTL phase's genetic algorithm: robots, crossover, mutation, roulette, populations.
+"""The LTL phase's genetic algorithm: robots, crossover, mutation, roulette (the populations
+they live in: ``population.py``).
 
 The transfer paper's sec. 3.2 and ais-spec sec. 4 (see ``evolve.py`` for the whole
 procedure). Pure functions of their inputs and generators, so a seed gives the same evolution
@@ -9,13 +10,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..stl import genome as genome_mod
 from ..stl import params as params_mod
-from ..stl.antigens import TARGET_UNSEEN
 from ..stl.genome import FIELDS, Behaviour
 from ..stl.network import relative_fitness
 
@@ -46,6 +46,10 @@ class Robot:
     due: bool = False
     #: its evaluations in a row, the latest included, that reached the goal in every world
     streak: int = 0
+    #: per world (file name): its evaluations that did not reach the goal there
+    fails: dict[str, int] = dataclasses.field(default_factory=dict)
+    #: its evaluations that reached the goal in every world
+    clean: int = 0
 
     @property
     def evaluated(self) -> bool:
@@ -75,7 +79,38 @@ class Robot:
         self.replacements += res["replacements"]
         self.evaluations = n + 1
         self.streak = self.streak + 1 if res["status"] == "goal" else 0
+        self.clean += res["status"] == "goal"
+        fails = dict(self.fails)  # a new dict: an elite's copies (dataclasses.replace) share it
+        for run in res.get("runs", ()):
+            fails[run["world"]] = fails.get(run["world"], 0) + (run["status"] != "goal")
+        self.fails = fails
         self.due = False
+
+    def most_fails(self) -> int:
+        """Its failures in the world it failed in most often (0 if it never failed)."""
+        return max(self.fails.values(), default=0)
+
+    def certified(self, ltl: params_mod.Ltl) -> int:
+        """How far its record goes to certifying it as a population's set (``[ltl]``
+        converge_runs and converge_failures), 0 if not at all: with converge_failures < 0 its
+        run of goals in every world (``streak``); else its evaluations, as long as it has not
+        failed more than converge_failures times in any one world."""
+        if ltl.converge_failures < 0:
+            return self.streak
+        if self.evaluations == 0 or self.most_fails() > ltl.converge_failures:
+            return 0
+        return self.evaluations
+
+    def rank(self, ltl: params_mod.Ltl) -> tuple[int, int, int]:
+        """Lower is a likelier set: with converge_failures < 0 the longer run of goals; else
+        more evaluations at the goal in every world, then more evaluations, then fewer
+        failures in its worst world. A robot two evaluations along that failed the open room
+        twice is less likely to be certified than a newcomer at the goal everywhere; one at
+        the goal everywhere once in two evaluations is more (a newcomer's one goal may be a
+        lucky layout, and must not end a record that has shown more)."""
+        if ltl.converge_failures < 0:
+            return (-self.streak, 0, 0)
+        return (-self.clean, -self.evaluations, self.most_fails())
 
     def selection_time(self) -> float:
         """The task time eq. (1) sees: t, or for a time-out t exp(w (1 - progress)) (chosen).
@@ -106,6 +141,8 @@ class Robot:
             "evaluations": self.evaluations,
             "due": self.due,
             "streak": self.streak,
+            "fails": self.fails,
+            "clean": self.clean,
         }
 
     @classmethod
@@ -121,6 +158,8 @@ class Robot:
             d["evaluations"],
             d["due"],
             d["streak"],
+            dict(d.get("fails", {})),  # a checkpoint from before per-world failures
+            int(d.get("clean", 0)),
         )
 
 
@@ -182,11 +221,19 @@ def crossover(a: Robot, b: Robot, rng: np.random.Generator) -> list[Behaviour]:
 
 
 def mutate(
-    behaviours: list[Behaviour], rate: float, rng: np.random.Generator, lim: dict
+    behaviours: list[Behaviour],
+    rate: float,
+    rng: np.random.Generator,
+    lim: dict,
+    antigens: frozenset[int] | None = None,
 ) -> list[Behaviour]:
-    """Each attribute of each behaviour redrawn within its limits with probability ``rate``."""
+    """Each attribute of each behaviour redrawn within its limits with probability ``rate``;
+    with ``antigens``, only the behaviours for those antigens (the others pass unchanged)."""
     out = []
     for b in behaviours:
+        if antigens is not None and b.antigen not in antigens:
+            out.append(b)
+            continue
         hit = rng.random(len(GENES)) < rate
         if hit.any():
             new = {
@@ -208,191 +255,43 @@ def roulette(mu: np.ndarray, rng: np.random.Generator, exclude: int | None = Non
 
 
 def next_generation(
-    robots: list[Robot], p: params_mod.Params, rate: float, rng: np.random.Generator
+    robots: list[Robot],
+    p: params_mod.Params,
+    rate: float,
+    rng: np.random.Generator,
+    antigens: frozenset[int] | None = None,
 ) -> list[Robot]:
-    """Elites unchanged, then children of roulette-wheel parent pairs, mutated.
+    """Elites unchanged, then children of roulette-wheel parent pairs, mutated (with
+    ``antigens``, only those antigens' behaviours: see :data:`VARY`).
 
-    The elites are the ``[ltl] elite`` fittest robots and, when another robot has a run of
-    goals in every world going (``streak``), the one with the longest such run: the champion.
-    A newcomer's one lucky run can beat a champion's mean, but must not end its run before it
-    has shown whether it is robust (the population converges on a long enough run).
+    The elites are the ``[ltl] elite`` fittest robots and, when another robot's record is
+    on its way to certifying it (:meth:`Robot.certified`), the likeliest of those
+    (:meth:`Robot.rank`): the champion. A newcomer's one lucky run can beat a champion's mean,
+    but must not end its record before it has shown whether it is robust (the population
+    converges on a long enough record).
     """
     rho = p.ltl.rho
     costs = [r.cost(rho) for r in robots]
     mu = relative_fitness([r.selection_time() for r in robots], [r.collisions for r in robots], rho)
     order = sorted(range(len(robots)), key=lambda k: (costs[k], k))
     keep = order[: min(p.ltl.elite, len(robots))]
-    streaks = sorted(
-        (k for k in range(len(robots)) if robots[k].streak > 0),
-        key=lambda k: (-robots[k].streak, costs[k], k),
+    record = [r.certified(p.ltl) for r in robots]
+    champions = sorted(
+        (k for k in range(len(robots)) if record[k] > 0),
+        key=lambda k: (*robots[k].rank(p.ltl), costs[k], k),
     )
-    if streaks and streaks[0] not in keep and len(keep) < len(robots):
-        keep.append(streaks[0])
+    if champions and champions[0] not in keep and len(keep) < len(robots):
+        keep.append(champions[0])
     out = [dataclasses.replace(robots[k], due=p.ltl.reevaluate_elite) for k in keep]
     lim = genome_mod.limits(p)
     while len(out) < len(robots):
         i = roulette(mu, rng)
         j = roulette(mu, rng, exclude=i)
-        out.append(Robot(mutate(crossover(robots[i], robots[j], rng), rate, rng, lim)))
+        child = crossover(robots[i], robots[j], rng)
+        out.append(Robot(mutate(child, rate, rng, lim, antigens)))
     return out
 
 
 def fitness(robot: Robot, rho: float) -> float:
     """The fitness shown and plotted: FITNESS_SCALE_S / (t + rho c)."""
     return FITNESS_SCALE_S / robot.cost(rho)
-
-
-# -- the evolution's state ------------------------------------------------------------------
-@dataclass
-class Population:
-    """One population that never interbreeds with the others."""
-
-    index: int
-    rng: np.random.Generator
-    robots: list[Robot]
-    generation: int = 0
-    #: the generation the current attempt began (a restart begins a new one)
-    start: int = 0
-    #: a robot of the current attempt has reached the goal in every world
-    found: bool = False
-    restarts: int = 0
-    done: bool = False
-    history: list[dict] = field(default_factory=list)  # per generation: best, mean fitness
-
-    def to_json(self) -> dict:
-        return {
-            "index": self.index,
-            "rng": self.rng.bit_generator.state,
-            "robots": [r.to_json() for r in self.robots],
-            "generation": self.generation,
-            "start": self.start,
-            "found": self.found,
-            "restarts": self.restarts,
-            "done": self.done,
-            "history": self.history,
-        }
-
-    @classmethod
-    def from_json(cls, d: dict) -> Population:
-        rng = np.random.default_rng()
-        rng.bit_generator.state = d["rng"]
-        return cls(
-            d["index"],
-            rng,
-            [Robot.from_json(r) for r in d["robots"]],
-            d["generation"],
-            d["start"],
-            d["found"],
-            d["restarts"],
-            d["done"],
-            d["history"],
-        )
-
-    def fittest(self, rho: float) -> Robot:
-        return min(self.robots, key=lambda r: r.cost(rho))
-
-    def chosen(self, rho: float) -> Robot:
-        """The population's set: the robot with the longest run of goals in every world (an
-        elite that keeps reaching the goal), the fittest of those; else the fittest."""
-        top = max(r.streak for r in self.robots)
-        return min((r for r in self.robots if r.streak == top), key=lambda r: r.cost(rho))
-
-
-@dataclass(frozen=True)
-class Settings:
-    """What determines the result (and so goes into the checkpoint and the file header)."""
-
-    worlds: tuple[str, ...]
-    populations: int
-    size: int
-    mutation: float
-    seed: int
-    params: str | None
-    #: a genetic sequence file whose sets start the populations (``--start``), or None: random
-    start: str | None = None
-
-    def as_dict(self) -> dict:
-        d = dict(self.__dict__)
-        d["worlds"] = list(self.worlds)
-        return d
-
-
-def eval_seed(seed: int, population: int, generation: int, robot: int) -> int:
-    """The seed of one evaluation, from the run's seed and where the robot stands."""
-    ss = np.random.SeedSequence([seed, population, generation, robot])
-    return int(ss.generate_state(1, np.uint32)[0])
-
-
-def seeded_robots(
-    start: genome_mod.BehaviourSet, size: int, rate: float, rng: np.random.Generator, p
-) -> list[Robot]:
-    """Generation 0 grown from an evolved set (``--start``, chosen): the set as it is, and
-    ``size - 1`` variants of it whose "target unseen" behaviour is drawn anew (score
-    ``[ltl] initial_score``), each attribute of the others redrawn with probability ``rate``.
-
-    Issue 23's diagnosis: the rooms' sets answer "target unseen" with a tight circle, which in
-    a room soon meets a wall or a marker and in the open room meets nothing; their other
-    behaviours (obstacles, the target in view) serve in both. So the search starts where the
-    fault is, while the room skills the set was certified for stay in every robot.
-    """
-    lim = genome_mod.limits(p)
-    own = list(start.behaviours)
-    robots = [Robot(own)]
-    for _ in range(size - 1):
-        fresh = genome_mod.random_behaviour(TARGET_UNSEEN, rng, p, p.ltl.initial_score)
-        robots.append(Robot([fresh, *mutate(own[1:], rate, rng, lim)]))
-    return robots
-
-
-def initial_populations(s: Settings, p: params_mod.Params) -> list[Population]:
-    """Generation 0 of every population: random robots, or, with ``s.start``, population k
-    grown from that file's set k (k modulo its number of sets)."""
-    sets = genome_mod.read(s.start, p).sets if s.start else None
-    pops = []
-    for k in range(s.populations):
-        rng = np.random.default_rng(np.random.SeedSequence([s.seed, k, 0x47A]))
-        if sets:
-            robots = seeded_robots(sets[k % len(sets)], s.size, s.mutation, rng, p)
-        else:
-            robots = [random_robot(rng, p) for _ in range(s.size)]
-        pops.append(Population(k, rng, robots))
-    return pops
-
-
-def close_generation(q: Population, s: Settings, p: params_mod.Params) -> None:
-    """Record generation q.generation, decide whether q stops or restarts, else breed on.
-
-    A population converges when one of its robots has reached the goal in every world in each
-    of its last ``[ltl] converge_runs`` evaluations (an elite runs again every generation, so
-    this takes that many generations of staying on top); that robot becomes its set. An
-    attempt in which no robot has reached the goal in every world after
-    ``[ltl] restart_generations`` generations starts again from new random robots (drawn from
-    the population's own generator, so the populations still never mix).
-    ``[ltl] max_generations`` ends it in any case.
-    """
-    rho = p.ltl.rho
-    fits = [fitness(r, rho) for r in q.robots]
-    best = q.fittest(rho)
-    q.found = q.found or any(r.status == "goal" for r in q.robots)
-    q.history.append(
-        {
-            "generation": q.generation,
-            "best": max(fits),
-            "mean": float(np.mean(fits)),
-            "best_t": best.task_time,
-            "best_c": best.collisions,
-            "best_streak": max(r.streak for r in q.robots),
-            "goals": sum(r.status == "goal" for r in q.robots),
-            "restarts": q.restarts,
-        }
-    )
-    ltl = p.ltl
-    if q.chosen(rho).streak >= ltl.converge_runs or q.generation + 1 >= ltl.max_generations:
-        q.done = True
-        return
-    q.generation += 1
-    if not q.found and q.generation - q.start >= ltl.restart_generations:
-        q.robots = [random_robot(q.rng, p) for _ in q.robots]
-        q.start, q.restarts = q.generation, q.restarts + 1
-        return
-    q.robots = next_generation(q.robots, p, s.mutation, q.rng)

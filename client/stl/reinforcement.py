@@ -9,7 +9,9 @@ the rewards and penalties are the named values of ``[reinforcement]`` in default
   "closer" from its own sensors, the paper's "slight changes to block 7");
 - the previous antigen was target seen: ``target_lost`` if the target is no longer seen, else
   ``target_kept`` if its largest blob grew (by more than ``[target] growth``) or moved to centre;
-- the previous antigen was target unseen: ``target_found`` if the target is seen now;
+- the previous antigen was target unseen: ``target_found`` if the target is seen now, else
+  ``target_unfound`` (zenstage's, default 0: the spec has no penalty for a search that finds
+  nothing, so nothing turns the network from a search that circles);
 - in every case ``stall`` as well if the wheels were driven but the robot did not move.
 """
 
@@ -53,6 +55,8 @@ def reward(
             r += table.target_kept
     elif blob.seen:
         r += table.target_found
+    else:
+        r += table.target_unfound
     if stalled and driven:
         r += table.stall
     return r

@@ -21,6 +21,7 @@ from typing import TextIO
 
 from ...proxies import PlayerClient, PlayerError
 from ..exitcodes import EXIT_RUN_ERROR, EXIT_USER_ERROR, for_cli
+from ..options import rerun_url, said, writable_output
 from ..platforms.base import PlatformError
 from ..platforms.epuck import EpuckRobot
 from ..platforms.pioneer import PioneerRobot
@@ -62,14 +63,22 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--params", help="a TOML file overriding client/stl/defaults.toml (none: the defaults)"
     )
-    p.add_argument("--log", help="write one JSON line per control cycle to this file")
+    p.add_argument(
+        "--log", type=writable_output(), help="write one JSON line per control cycle to this file"
+    )
     p.add_argument(
         "--view",
+        type=rerun_url,
         metavar="URL",
         help="stream the controller's mind to a Rerun viewer (the gRPC URL zenstage view --web "
         "prints; needs zenstage[view])",
     )
-    p.add_argument("--save", metavar="FILE.rrd", help="write the controller's mind to a recording")
+    p.add_argument(
+        "--save",
+        type=writable_output(".rrd"),
+        metavar="FILE.rrd",
+        help="write the controller's mind to a recording",
+    )
     return p
 
 
@@ -124,7 +133,7 @@ def main(args: argparse.Namespace) -> int:
     try:
         opts = parser().parse_args(list(getattr(args, "extra", []) or []))
     except UsageError as e:
-        print(f"zenstage run stl: {e}", file=sys.stderr)
+        print(f"zenstage run stl: {said(str(e))}", file=sys.stderr)
         return EXIT_USER_ERROR
     try:
         p = params_mod.load(opts.params)

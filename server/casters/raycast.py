@@ -30,6 +30,7 @@ from .rays import (  # noqa: F401  (re-exported: the sensors' one import)
     place_rays,
     ray_fan,
 )
+from .trig import cos_sin
 
 #: Chosen: at most this many (ray, segment) pairs in one matrix (memory, not answers): more
 #: rays are cast in blocks of rows.
@@ -44,7 +45,7 @@ def distances(ox, oy, angle, length, edges: np.ndarray) -> np.ndarray:
     gives t = (w x e) / (d x e) and u = (w x d) / (d x e) with w = p0 - o; a hit has
     0 <= u <= 1 and 0 <= t <= length (parallel lines, |d x e| <= 1e-12, never meet).
     """
-    dx, dy = np.cos(angle)[:, None], np.sin(angle)[:, None]
+    dx, dy = (v[:, None] for v in cos_sin(angle))  # the C library's (trig.py), not numpy's
     ex, ey = edges[:, 2] - edges[:, 0], edges[:, 3] - edges[:, 1]
     wx, wy = edges[:, 0] - ox[:, None], edges[:, 1] - oy[:, None]
     den = dx * ey - dy * ex
@@ -79,7 +80,7 @@ class RayCaster:
         """Place the robot bodies at ``poses`` (N, 3): x' = px + x c - y s, y' = py + x s + y c."""
         e = self.templates.edges
         p = np.asarray(poses, dtype=float)[self.templates.slot]
-        c, s = np.cos(p[:, 2]), np.sin(p[:, 2])
+        c, s = cos_sin(p[:, 2])
         placed = self.current.edges[len(self.static.edges) :]
         for x, y in ((0, 1), (2, 3)):  # each end of every edge
             placed[:, x] = p[:, 0] + e[:, x] * c - e[:, y] * s

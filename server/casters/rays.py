@@ -162,19 +162,24 @@ def place_rays(
         c, s = math.cos(pa), math.sin(pa)
         lx, ly = local[:, 0], local[:, 1]
         return px + lx * c - ly * s, py + lx * s + ly * c, local[:, 2] + pa
-    # numpy's trig once per robot, then the same products and sums per ray, compiled (a
+    # the trig once per robot, then the same products and sums per ray, compiled (a
     # thousand sonar Pioneers: 4 ms of fancy indexing a step before)
-    heading = np.ascontiguousarray(poses[:, 2])
     return _place_many(
         np.ascontiguousarray(local, dtype=float), np.ascontiguousarray(slot, dtype=np.int64),
-        np.ascontiguousarray(poses, dtype=float), np.cos(heading), np.sin(heading),
+        np.ascontiguousarray(poses, dtype=float),
     )  # fmt: skip
 
 
 @njit(cache=True)
-def _place_many(local, slot, poses, cos_a, sin_a):  # pragma: no cover - compiled
+def _place_many(local, slot, poses):  # pragma: no cover - compiled
     """``place_rays`` for rays of many robots: x = px + lx c - ly s, y = py + lx s + ly c,
-    heading = pa + la (in numpy's order of operations: the same bits)."""
+    heading = pa + la (in numpy's order of operations: the same bits), with the C library's
+    cos and sin of each robot's heading (``trig.py``: never numpy's CPU-dependent kernels)."""
+    m = poses.shape[0]
+    cos_a, sin_a = np.empty(m), np.empty(m)
+    for k in range(m):
+        cos_a[k] = math.cos(poses[k, 2])
+        sin_a[k] = math.sin(poses[k, 2])
     n = local.shape[0]
     x, y, a = np.empty(n), np.empty(n), np.empty(n)
     for r in range(n):

@@ -287,7 +287,7 @@ class Service:
                     self.joining[client] = time.monotonic() + JOIN_GRACE
                     self._join(client)
                 return self.dev.sim_request(req, payload)  # after any fresh episode
-            if req == "stats":
+            if req == wire.SIM_STATS:
                 return wire.pack(
                     {
                         "dropped": dict(self.dropped),

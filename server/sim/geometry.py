@@ -13,14 +13,18 @@ import math
 import cv2
 import numpy as np
 
+from ..casters import trig
+
 #: A pixel is an obstacle when its grey level is below this (0 = black, 255 = white). Chosen:
 #: Stage's bitmap loader treats dark pixels as occupied; mid-grey is the natural cut.
 BITMAP_DARK_THRESHOLD = 128
 
 
 def normalize_angle(a: float | np.ndarray) -> float | np.ndarray:
-    """Wrap to (-pi, pi], like Player's ``normalize``."""
-    return np.arctan2(np.sin(a), np.cos(a))
+    """Wrap to (-pi, pi], like Player's ``normalize`` (the C library's trig: ``trig.py``)."""
+    if isinstance(a, np.ndarray):
+        return trig.wrap(a)
+    return math.atan2(math.sin(a), math.cos(a))
 
 
 def compose(p: tuple[float, float, float], q: tuple[float, float, float]) -> tuple:
@@ -51,7 +55,8 @@ def polygon_edges(poly: np.ndarray) -> np.ndarray:
 def polygon_area(poly: np.ndarray) -> float:
     """Signed area (positive when counter-clockwise)."""
     x, y = poly[:, 0], poly[:, 1]
-    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+    # a sum, not np.dot: BLAS's dot adds in an order of its own, chosen by the CPU
+    return 0.5 * float(np.sum(x * np.roll(y, -1)) - np.sum(y * np.roll(x, -1)))
 
 
 def is_convex(poly: np.ndarray) -> bool:

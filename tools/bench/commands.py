@@ -14,6 +14,7 @@ import json
 import signal
 import sys
 
+from ...client.options import count
 from ..common import Command
 
 
@@ -24,8 +25,11 @@ def _print_step(res: dict) -> None:
             f"({c['steps_per_s']:.0f} steps/s), baseline without broad phase "
             f"{c['baseline_no_broadphase_x_real_time']:.1f} x  -> {c['speedup_vs_baseline']}x"
         )
-    t = res["target"]
-    print(f"target: 1000 robots >= 50x real time: {'met' if t['met'] else 'NOT met'}")
+    t = res["target"]  # the printed target is the checked one
+    print(
+        f"target: {t['robots']} robots >= {t['x_real_time_min']}x real time: "
+        f"{'met' if t['met'] else 'NOT met'}"
+    )
 
 
 def _print_sensors(res: dict) -> None:
@@ -132,5 +136,5 @@ def add_bench(command: Command) -> None:
         help="what to measure",
     )
     b.add_argument("--json", action="store_true", help="print one JSON object")
-    b.add_argument("--steps", type=int, default=0, help="steps per case (0: automatic)")
+    b.add_argument("--steps", type=count, default=0, help="steps per case (0: automatic)")
     b.set_defaults(func=main)

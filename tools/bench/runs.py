@@ -22,7 +22,8 @@ import numpy as np
 
 from ...client.ltl import evolve
 from ...client.ltl.evaluation import evaluate, make_task
-from ...client.ltl.ga import Settings, random_robot
+from ...client.ltl.ga import random_robot
+from ...client.ltl.population import Settings
 from ...client.stl import params as params_mod
 from ..common import resolve_world
 from ..jobs import executors

@@ -164,6 +164,10 @@ def main(args: argparse.Namespace) -> int:
         if not path.exists():
             raise AnalyzeError(f"{path}: no such file (give a runs.jsonl or its folder)")
         records = read(path)
+        if not records:  # (a lone torn line is dropped by read)
+            empty = not path.read_text(encoding="utf-8").strip()
+            what = "the file is empty" if empty else "its one line is cut short"
+            raise AnalyzeError(f"{path}: holds no run records ({what})")
     except AnalyzeError as e:
         print(f"zenstage analyze: {e}", file=sys.stderr)
         return EXIT_USER_ERROR

@@ -1,6 +1,6 @@
 """``zenstage calibrate``: choose the Pioneer-side constants on calibration worlds, by evidence.
 
-    zenstage calibrate [--runs 20] [--genome FILE] [--out results/calibration] [--seed 1000]
+    zenstage calibrate [--runs 20] [--genome FILE] [--out out/calibration] [--seed 1000]
                        [--step NAME ...] [--limit S] [--workers K | --scheduler tcp://HOST:8786]
     zenstage calibrate --make-worlds
 
@@ -25,7 +25,8 @@ of what the steps before it chose, starting from the paper's reading of everythi
 candidate whose runs reach the goal most often (both modes and both worlds counted alike; ties
 go to the lower mean task time) is kept. ``OUT/runs.jsonl`` holds every run (with its
 diagnostics: ``zenstage analyze OUT``), ``OUT/calibration.md`` the table of every candidate and
-the choices, and ``OUT/<step>-<candidate>.toml`` each candidate's parameters. The last line
+the choices, and ``OUT/<step>-<candidate>.toml`` each candidate's parameters; the paths they
+record are relative to the project (or to OUT). The last line
 says whether ``client/stl/defaults.toml`` holds the choices. The same command resumes an
 interrupted calibration, and a candidate whose parameters an earlier step already ran reuses
 those runs.
@@ -124,7 +125,8 @@ def main(args: argparse.Namespace) -> int:
     cal.lines = [
         "# Calibration of the Pioneer-side constants",
         "",
-        f"`zenstage calibrate --runs {args.runs} --seed {args.seed} --genome {genome}"
+        f"`zenstage calibrate --runs {args.runs} --seed {args.seed} --genome "
+        f"{shown(Path(genome), out)}"
         + (f" --limit {args.limit:g}" if args.limit is not None else "")
         + "`: "
         f"{args.runs} pair seeds per world from seed {args.seed}, both modes, in "

@@ -143,6 +143,8 @@ class Calibration:
                     rec.update(content(rec))
                     rec.update(tag)
                     rec.pop("path", None)  # calibration keeps figures, not trails
+                    if Path(rec["genome"]).is_absolute():  # a set-k.txt in an OUT elsewhere
+                        rec["genome"] = shown(Path(rec["genome"]), self.out)
                     append(fh, rec)
                     self.done[_key(rec)] = rec
                     recs[_key(rec)] = rec
@@ -196,7 +198,8 @@ class Calibration:
         every = []
         for k, st in enumerate(g.sets):
             one = self.out / f"set-{k}.txt"
-            genome_mod.write(one, [dataclasses.replace(st, index=0)], f"set {k} of {genome}")
+            of = shown(Path(genome), self.out)
+            genome_mod.write(one, [dataclasses.replace(st, index=0)], f"set {k} of {of}")
             tag = {"step": "sets-alone", "candidate": f"set-{k}", "params_sha": sha}
             cells = []
             for name, file in EPUCK_WORLDS.items():

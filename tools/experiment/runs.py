@@ -43,12 +43,16 @@ class Job:
         return (self.world, self.platform, self.mode, self.run)
 
 
+#: The parameter sections no STL run reads (the LTL's GA): a change there is not a new run.
+RUN_UNREAD = ("ltl",)
+
+
 def fingerprint(world_file: str, genome: str, params: str | None, **run) -> dict:
     """What determines a run; two runs with equal fingerprints are the same run."""
     return {
         "world": world_digest(world_path(world_file)),
         "genome": file_digest(genome),
-        "params": params_digest(params),
+        "params": params_digest(params, RUN_UNREAD),
         **run,
         "version": version(),
     }
@@ -61,12 +65,14 @@ def pair_seed(seed: int, world: str, run: int) -> int:
     return int(ss.generate_state(1, np.uint32)[0])
 
 
-def shown(p: Path) -> str:
-    """A world file as the records keep it: relative to the project if it lies inside."""
-    try:
-        return str(p.resolve().relative_to(ROOT))
-    except ValueError:
-        return str(p.resolve())
+def shown(p: Path, beside: Path | None = None) -> str:
+    """A file (a world, a genome) as the records keep it: relative to the project if it lies
+    inside, else to ``beside`` (the output folder) if it lies there, else absolute."""
+    p = p.resolve()
+    for base in (ROOT, beside):
+        if base is not None and p.is_relative_to(base.resolve()):
+            return str(p.relative_to(base.resolve()))
+    return str(p)
 
 
 def world_path(shown: str) -> str:
@@ -254,7 +260,7 @@ def run_job(job: dict) -> dict:
         "outcome": out.status,
         "limit": limit,
         "robot": out.robot,
-        "genome": job["genome"],
+        "genome": shown(Path(job["genome"])),
         "cycles": out.cycles,
         "switches": out.switches,
         "wall_s": round(time.perf_counter() - t0, 3),

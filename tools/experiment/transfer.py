@@ -1,7 +1,7 @@
 """``zenstage experiment``: the transfer paper's experiment (its sec. 4-5, Table 2, Fig. 3).
 
     zenstage experiment [--worlds s1 s2 s3] [--runs 30] [--genome genomes/epuck-evolved.txt]
-                        [--out results/] [--platform pioneer|epuck] [--seed N] [--limit S]
+                        [--out out/experiment] [--platform pioneer|epuck] [--seed N] [--limit S]
                         [--params FILE] [--modes idiotypic rl single random]
                         [--workers K | --scheduler tcp://HOST:8786]
 
@@ -226,6 +226,33 @@ def check(args: argparse.Namespace) -> None:
     genome_mod.read(args.genome, p)
 
 
+def check_worlds(files: list[str], platform: str) -> None:
+    """Load each world here, before any worker starts, so a bad one is one line now: it must
+    load and have a robot r0 with the devices ``platform`` drives."""
+    from ...client.stl.run import PLATFORMS
+    from ...server.service.devices import DeviceServer
+    from ...server.sim import world as world_mod
+    from ...server.sim.worldfile import WorldFileError
+
+    for f in dict.fromkeys(files):
+        try:
+            w = world_mod.load(world_path(f), 0)
+        except WorldFileError as e:
+            raise ExperimentError(str(e)) from None
+        names = [m.name for m in w.positions]
+        if "r0" not in names:
+            raise ExperimentError(
+                f"--worlds {f}: no robot named r0, which the runs drive "
+                f"(has: {', '.join(names) or 'none'})"
+            )
+        have = {d.address for d in DeviceServer(w, "check").by_robot["r0"]}
+        lacking = [d for d in PLATFORMS[platform].needs if d not in have]
+        if lacking:
+            raise ExperimentError(
+                f"--worlds {f}: r0 has no {', '.join(lacking)}, which --platform {platform} needs"
+            )
+
+
 def main(args: argparse.Namespace) -> int:
     """The ``zenstage experiment`` entry (options from commands.py)."""
     out = Path(args.out)
@@ -246,6 +273,7 @@ def main(args: argparse.Namespace) -> int:
         runs_path = out / RUNS_FILE
         done = read_done(runs_path)
         todo = missing(jobs, done, runs_path)
+        check_worlds([j.world_file for j in todo], args.platform)
         executor = make_executor(args.workers, args.scheduler) if todo else Executor()
     except (UserError, genome_mod.GenomeError, params_mod.ParamsError) as e:
         print(f"zenstage experiment: {e}", file=sys.stderr)

@@ -173,7 +173,7 @@ class DaskExecutor(Executor):
             ) from None
         try:
             self.client = Client(address, timeout=10)
-        except (OSError, TimeoutError) as e:
+        except (OSError, TimeoutError, ValueError) as e:  # ValueError: a malformed address
             raise UserError(f"--scheduler {address}: cannot reach the scheduler ({e})") from None
         self.workers = max(1, sum(self.client.nthreads().values()))
 

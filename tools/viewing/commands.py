@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ...client.options import finite_float, port, positive_seconds, seconds, writable_output
 from ...proxies import wire
 from ..common import EXIT_USER_ERROR, Command
 
@@ -37,10 +38,12 @@ def add_record(command: Command) -> None:
     rec = command("record", "record every sample of a server (bundles, data, commands) to MCAP")
     rec.add_argument("--connect", default=wire.endpoint(), help="the server's Zenoh endpoint")
     rec.add_argument("--name", help="only this server's keys (its prefix; none given: all)")
-    rec.add_argument("-o", "--output", required=True, help="the MCAP file to write")
+    rec.add_argument(
+        "-o", "--output", type=writable_output(".mcap"), required=True, help="the MCAP to write"
+    )
     rec.add_argument(
         "--duration",
-        type=float,
+        type=positive_seconds,
         help="stop after this many s of wall time (none given: at the episode's end or Ctrl-C)",
     )
     rec.add_argument("--zenoh-config", help="a Zenoh JSON5 config file (credentials, TLS)")
@@ -53,15 +56,23 @@ def add_view(command: Command) -> None:
     vw.add_argument("--name", help="the server's prefix (none given: the first that answers)")
     vw.add_argument("--robot", action="append", help="only this robot (repeatable)")
     vw.add_argument("--web", action="store_true", help="serve Rerun's web viewer on 127.0.0.1")
-    vw.add_argument("--web-port", type=int, default=9090, help="the web viewer's port")
+    vw.add_argument("--web-port", type=port, default=9090, help="the web viewer's port")
     vw.add_argument(
-        "--grpc-port", type=int, default=9876, help="the port the web viewer reads the data from"
+        "--grpc-port", type=port, default=9876, help="the port the web viewer reads the data from"
     )
-    vw.add_argument("--save", help="write a Rerun recording (.rrd) instead of showing it")
     vw.add_argument(
-        "--duration", type=float, help="stop after this many s of wall time (none given: Ctrl-C)"
+        "--save",
+        type=writable_output(".rrd"),
+        help="write a Rerun recording (.rrd) instead of showing it",
     )
-    vw.add_argument("--timeout", type=float, default=10.0, help="wait this long for the server")
+    vw.add_argument(
+        "--duration",
+        type=positive_seconds,
+        help="stop after this many s of wall time, the web viewer too (none given: Ctrl-C)",
+    )
+    vw.add_argument(
+        "--timeout", type=positive_seconds, default=10.0, help="wait this long for the server"
+    )
     vw.add_argument("--zenoh-config", help="a Zenoh JSON5 config file (credentials, TLS)")
     vw.set_defaults(func=cmd_view)
 
@@ -71,10 +82,13 @@ def add_replay(command: Command) -> None:
     rep.add_argument("recording", help="an MCAP file from zenstage record")
     rep.add_argument("--listen", default=wire.endpoint(), help="Zenoh endpoint to listen on")
     rep.add_argument(
-        "--speedup", type=float, default=1.0, help="multiple of the recorded sim time (<= 0: max)"
+        "--speedup",
+        type=finite_float,
+        default=1.0,
+        help="multiple of the recorded sim time (<= 0: max)",
     )
     rep.add_argument(
-        "--wait", type=float, default=10.0, help="wait this long (s) for a first subscriber"
+        "--wait", type=seconds, default=10.0, help="wait this long (s) for a first subscriber"
     )
     rep.add_argument("--zenoh-config", help="a Zenoh JSON5 config file (routers, TLS, ACL)")
     rep.set_defaults(func=cmd_replay)

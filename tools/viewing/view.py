@@ -209,13 +209,25 @@ def _open(connect: str, timeout: float, zenoh_config: str | None):
             time.sleep(0.1)
 
 
-def discover(connect: str, timeout: float = 10.0, zenoh_config: str | None = None) -> str:
-    """The prefix of the first server (or replay) that answers at ``connect``."""
+def discover(
+    connect: str,
+    timeout: float = 10.0,
+    zenoh_config: str | None = None,
+    prefix: str | None = None,
+    robots: list[str] | None = None,
+) -> str:
+    """The prefix of the server ``prefix`` (None: the first, or a replay) that answers at
+    ``connect``; each of ``robots`` must be one of its robots, else a ViewError naming them."""
     session = _open(connect, timeout, zenoh_config)
     try:
-        return _scene(session, None, timeout)[0]
+        prefix, sc = _scene(session, prefix, timeout)
     finally:
         session.close()
+    unknown = [r for r in robots or () if r not in sc["robots"]]
+    if unknown:
+        known = ", ".join(sc["robots"]) or "none"
+        raise ViewError(f"--robot {unknown[0]}: no such robot in {prefix} (known: {known})")
+    return prefix
 
 
 def watch(
@@ -341,7 +353,7 @@ def main(args: argparse.Namespace) -> int:
     from ...client.stl.mindview import recording_id
 
     try:
-        prefix = args.name or discover(args.connect, args.timeout, args.zenoh_config)
+        prefix = discover(args.connect, args.timeout, args.zenoh_config, args.name, args.robot)
     except (ViewError, zconfig.ConfigError) as e:
         print(f"zenstage view: {e}", file=sys.stderr)
         return EXIT_USER_ERROR
@@ -382,7 +394,4 @@ def main(args: argparse.Namespace) -> int:
         return EXIT_USER_ERROR
     rec.flush()
     print(f"zenstage view: {n} robot steps logged", flush=True)
-    if args.web and not args.save and not stop.is_set():  # --duration ended: keep it up
-        print("zenstage view: the web viewer stays up; Ctrl-C stops it", flush=True)
-        stop.wait()
-    return 0
+    return 0  # --duration ended (the web viewer with it) or Ctrl-C

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 
+from ...client.options import positive_int, seed_int
 from ..common import Command
 
 
@@ -18,7 +19,7 @@ def cmd_worldgen(args: argparse.Namespace) -> int:
 def add_worldgen(command: Command) -> None:
     g = command("worldgen", "generate seeded Pioneer test worlds: room mazes or open arenas")
     g.add_argument("--family", required=True, choices=["maze", "arena"], help="which kind")
-    g.add_argument("--seed", type=int, required=True, help="the first world's seed (N)")
-    g.add_argument("--count", type=int, default=1, help="worlds, from seeds N, N + 1, ...")
+    g.add_argument("--seed", type=seed_int, required=True, help="the first world's seed (N)")
+    g.add_argument("--count", type=positive_int, default=1, help="worlds, from seeds N, N + 1, ...")
     g.add_argument("--out", required=True, help="an existing folder for FAMILY-NN.world")
     g.set_defaults(func=cmd_worldgen)

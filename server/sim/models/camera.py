@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...casters import Caster
+from ...casters import Caster, trig
 from ...casters.rays import CAMERA, CameraView, Rays, one_robot, place_rays
 from .. import colors
 from ..worldfile import Entity, WorldFileError
@@ -92,7 +92,7 @@ class CameraArray(AllHitsArray):
         for ci, (m, (s, pose, base_z)) in enumerate(zip(models, mounts, strict=True)):
             f = (m.width / 2.0) / math.tan(m.hfov / 2.0)
             u = np.arange(m.width) + 0.5
-            off = np.arctan((m.width / 2.0 - u) / f)
+            off = trig.arctan((m.width / 2.0 - u) / f)
             for o in off:
                 local.append((pose[0], pose[1], pose[2] + m.pan + o))
                 slot.append(s)
@@ -114,7 +114,7 @@ class CameraArray(AllHitsArray):
         self.column = (
             np.concatenate([np.arange(m.width) for m in models]) if models else np.zeros(0)
         )
-        cos, column = np.cos(self.offset), self.column.astype(np.int64)
+        cos, column = trig.cos_sin(self.offset)[0], self.column.astype(np.int64)
         self._views = [
             CameraView((m.height / 2.0) / math.tan(m.vfov / 2.0), math.tan(m.tilt),
                        float(m.range_min), cos, self.z, column)

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...casters import trig
 from ..worldfile import Entity, WorldFileError
 from .model import Model
 
@@ -233,25 +234,22 @@ class PositionArray:
         if self._any_car:
             car = self._car
             speed, steer = self.cmd[car, 0], self.cmd[car, 2]
-            v[car, 0] = speed * np.cos(steer)
+            cos_steer, sin_steer = trig.cos_sin(steer)
+            v[car, 0] = speed * cos_steer
             v[car, 1] = 0.0
-            v[car, 2] = speed * np.sin(steer) / self.wheelbase[car]
+            v[car, 2] = speed * sin_steer / self.wheelbase[car]
         _clip(v, self.vmin, self.vmax, out=v)
         self.vel = v
         d = v * dt
-        if len(poses) == 1:  # one robot: the same operations on floats (numpy's trig kept)
+        # the C library's trig, not numpy's (whose kernels change with the CPU: casters/trig.py)
+        if len(poses) == 1:  # one robot: the same operations on floats
             (px, py, pa), (dx, dy, da) = poses.tolist()[0], d.tolist()[0]
-            c, s = float(np.cos(pa)), float(np.sin(pa))
+            c, s = math.cos(pa), math.sin(pa)
             na = pa + da
-            heading = float(np.arctan2(np.sin(na), np.cos(na)))
+            heading = math.atan2(math.sin(na), math.cos(na))
             return np.array([[px + dx * c - dy * s, py + dx * s + dy * c, heading]])
-        a = poses[:, 2]
-        c, s = np.cos(a), np.sin(a)
-        out = np.empty_like(poses)
-        out[:, 0] = poses[:, 0] + d[:, 0] * c - d[:, 1] * s
-        out[:, 1] = poses[:, 1] + d[:, 0] * s + d[:, 1] * c
-        na = a + d[:, 2]
-        out[:, 2] = np.arctan2(np.sin(na), np.cos(na))
+        out = np.empty_like(poses, dtype=float)
+        trig.advance(np.ascontiguousarray(poses, dtype=float), d, out)
         return out
 
     @property
@@ -277,8 +275,8 @@ class PositionArray:
         self.est[gps] = poses[gps]
         o = self.odom
         d = self.vel[o] * dt * (1.0 + self.odom_err[o])
-        a = np.arctan2(np.sin(self.est[o, 2] + d[:, 2]), np.cos(self.est[o, 2] + d[:, 2]))
-        c, s = np.cos(a), np.sin(a)
+        a = trig.wrap(self.est[o, 2] + d[:, 2])
+        c, s = trig.cos_sin(a)
         self.est[o, 0] += d[:, 0] * c - d[:, 1] * s
         self.est[o, 1] += d[:, 0] * s + d[:, 1] * c
         self.est[o, 2] = a

@@ -16,9 +16,15 @@ touched server/, worlds/ or proxies/): on that day's fresh install (numpy 2.4.6,
 opencv-python-headless 5.1.0.95, scipy 1.17.1, numba 0.68.1, an AMD EPYC without AVX-512)
 every Pioneer world's digest differed from the old file while the e-puck worlds' matched, with
 both casters; pymunk 7.3.1 or OpenCV 4.14 alone did not bring the old digests back. The
-digests are bit-exact, so they hold for one machine and library set: after such drift, check
-that nothing under server/ changed, then run ``python tests/data/reference/make.py >
-tests/data/reference/sim.json``.
+digests are bit-exact, so they hold for one library set: after such drift, check that nothing
+under server/ changed, then run ``python tests/data/reference/make.py >
+tests/data/reference/sim.json`` (the one command that makes them; run it also when a change
+is meant to move trajectories, and say so in the commit).
+
+They hold on any x86-64 CPU with FMA and AVX2 (issue 25): the state's trigonometry is the C
+library's, never numpy's CPU-dispatched SIMD kernels (``server/casters/trig.py``), and
+``tests/test_reference.py`` makes them again with every extension numpy dispatches to switched
+off (``NPY_DISABLE_CPU_FEATURES``). The README's "Reliability" says what is left out.
 """
 
 from __future__ import annotations
@@ -100,15 +106,21 @@ def _digest(w, steps: int = 150, every: int = 10) -> list[str]:
     return out
 
 
-def digests() -> dict[str, list[str]]:
+def digests(skip: tuple[str, ...] = ()) -> dict[str, list[str]]:
+    """Every world's digests (those named in ``skip`` left out)."""
     from zenstage.server.sim import world as world_mod
 
     out = {}
     for rel in WORLDS:
-        out[rel] = _digest(world_mod.load(str(ROOT / rel), 3))
-    out["simple.world"] = _digest(world_mod.load(str(SHARED / "stage-worlds" / "simple.world"), 3))
+        if rel not in skip:
+            out[rel] = _digest(world_mod.load(str(ROOT / rel), 3))
+    if "simple.world" not in skip:
+        simple = SHARED / "stage-worlds" / "simple.world"
+        out["simple.world"] = _digest(world_mod.load(str(simple), 3))
     with tempfile.TemporaryDirectory() as d:
         for n in (60, 300):
+            if f"arena{n}" in skip:
+                continue
             p = Path(d) / f"arena{n}.world"
             p.write_text(arena(n))
             out[f"arena{n}"] = _digest(world_mod.load(str(p), 1), steps=40)
