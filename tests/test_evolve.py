@@ -700,3 +700,90 @@ def test_evolve_runs_every_robot_in_the_rooms_their_mirror_and_the_open_room():
         out="x.txt",
     )  # fmt: skip
     assert [Path(w).name for w in evolve_cmd.settings_from(args).worlds] == names
+
+
+@pytest.mark.parametrize(
+    "group, message",
+    [
+        ("0", "expected POPULATIONS=WORLDS"),
+        ("x=training", "expected POPULATIONS=WORLDS"),
+        ("5=training", "population 5 out of range 0..1"),
+        ("0=s1", "s1 is not one of --world"),
+    ],
+)
+def test_a_bad_group_is_one_line(tmp_path, group, message):
+    r = run_cli(
+        "evolve", *SMALL, "--out", str(tmp_path / "x.txt"), "--group", group, timeout=60
+    )  # fmt: skip
+    assert r.returncode == 2, r.stderr
+    assert message in r.stderr and "Traceback" not in r.stderr
+
+
+def test_a_population_in_two_groups_is_one_line(tmp_path):
+    r = run_cli(
+        "evolve", *SMALL, "--out", str(tmp_path / "x.txt"),
+        "--group", f"0={TRAINING}", "--group", f"0,1={TRAINING}", timeout=60,
+    )  # fmt: skip
+    assert r.returncode == 2 and "population 0 is in another group already" in r.stderr
+
+
+@pytest.mark.slow
+def test_specialists_evolve_in_their_worlds_and_the_file_says_so(tmp_path):
+    """--group: population 1 evolves in the open room alone, population 0 in both worlds; the
+    header names the groups and each set's measured goals, the command line repeats it."""
+    params = tmp_path / "short.toml"
+    params.write_text("[ltl]\ntime_limit_s = 30.0\nmax_generations = 2\nmeasure_runs = 2\n")
+    out = tmp_path / "spec.txt"
+    args = ["--world", TRAINING, OPEN, "--populations", "2", "--size", "3", "--seed", "5"]
+    args += ["--group", f"1={OPEN}", "--params", str(params), "--out", str(out)]
+    r = run_cli("evolve", *args, "--workers", "2", timeout=240)
+    assert r.returncode == 0, r.stderr
+    text = out.read_text()
+    assert "# specialists: populations 1 in training-open.world" in text
+    assert text.count("measured, goals of 2: training.world") == 2
+    assert f"--group 1={OPEN}" in text.splitlines()[1]
+    assert json.loads(text.splitlines()[3].split("fingerprint: ", 1)[1])["groups"][0][0] == [1]
+    again = run_cli("evolve", *args, timeout=60)
+    assert again.returncode == 0 and "is done" in again.stderr, again.stderr
+
+
+class _Serial:
+    def imap(self, fn, tasks):
+        return map(fn, tasks)
+
+
+def test_a_specialist_set_is_measured_in_every_world(short_params):
+    """The file's t, c and scores of a grouped evolution: the means of measure_runs
+    evaluations of the chosen set in every --world, as it is (no replacement), from seeds of
+    their own."""
+    p = params_mod.load(short_params).replace("ltl", measure_runs=2, time_limit_s=20.0)
+    groups = (((0,), (OPEN,)),)
+    s = population.Settings((TRAINING, OPEN), 1, 2, 0.05, 7, short_params, groups=groups)
+    assert s.worlds_of(0) == (OPEN,)
+    q = population.initial_populations(s, p)[0]
+    robot = q.robots[0]
+    rows = [ga.behaviour_row(b) for b in robot.behaviours]
+    run = {"world": "training-open.world", "status": "timeout"}
+    robot.absorb(
+        {"task_time": 20.0, "collisions": 0, "status": "timeout", "behaviours": rows,
+         "replacements": 0, "progress": 0.1, "selection": 20.0, "runs": [run]}
+    )  # fmt: skip
+    q.robots = [robot]
+    sets, measured, n = evolve._measured_sets(s, [q], p, _Serial(), None, 0)
+    assert n == 2 and set(measured[0]) == {"training.world", "training-open.world"}
+    chosen = q.chosen(p.ltl)
+    runs = [
+        evaluation.evaluate(
+            evaluation.make_task(
+                [0, k], s.worlds, s.params,
+                population.eval_seed(7, 0, evolve.MEASURE_GENERATION, k), chosen, replace=False,
+            )
+        )
+        for k in range(2)
+    ]  # fmt: skip
+    assert sets[0].task_time == pytest.approx(sum(r["task_time"] for r in runs) / 2, abs=1e-3)
+    for j, b in enumerate(sets[0].behaviours):
+        mine = chosen.behaviours[j]
+        assert (b.T, b.S, b.F, b.A) == (mine.T, mine.S, mine.F, mine.A)
+        mean = sum(float(r["behaviours"][j][-1]) for r in runs) / 2
+        assert b.score == pytest.approx(mean, abs=1e-3)

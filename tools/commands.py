@@ -313,6 +313,14 @@ def add_evolve(command: Command) -> None:
         "every robot keeps its start set's other seven",
     )
     e.add_argument(
+        "--group",
+        action="append",
+        metavar="POPS=WORLDS",
+        help="specialists: populations POPS (0,1,2) evolve in WORLDS alone (comma-separated, "
+        "among --world); then every set is measured in all --world ([ltl] measure_runs) for "
+        "the file's t, c and scores. Repeat for more groups",
+    )
+    e.add_argument(
         "--populations", type=positive_int, default=5, help="n, populations (one set each)"
     )
     e.add_argument("--size", type=number(int, least=2), default=10, help="x, robots per population")

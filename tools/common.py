@@ -100,6 +100,8 @@ BEFORE_KEY = {
     ("ltl", "elite_replaces"): True,
     ("ltl", "converge_failures"): -1,
     ("reinforcement", "target_unfound"): 0.0,
+    # read only with --group, which no evolution before it had
+    ("ltl", "measure_runs"): 5,
 }
 
 

@@ -70,6 +70,8 @@ def command_line(s: Settings, out: Path) -> str:
         args += ["--start", s.start]
     if s.vary != "all":
         args += ["--vary", s.vary]
+    for pops, worlds in s.groups:
+        args += ["--group", f"{','.join(map(str, pops))}={','.join(worlds)}"]
     return shlex.join(args)
 
 
@@ -94,6 +96,9 @@ def fingerprint(s: Settings) -> dict:
         fp["start"] = file_digest(s.start)
     if s.vary != "all":
         fp["vary"] = s.vary
+    if s.groups:
+        digests = {w: world_digest(w) for w in s.worlds}
+        fp["groups"] = [[list(pops), [digests[w] for w in worlds]] for pops, worlds in s.groups]
     return fp
 
 
@@ -140,6 +145,16 @@ def header(s: Settings, out: Path, res: Result, p: params_mod.Params) -> str:
         f"{s.populations} populations x {s.size} robots, mutation {s.mutation}, rho "
         f"{p.ltl.rho} (eq. (1)); one set per population: its fittest robot",
     ]
+    if res.measured is not None:
+        lines.append(
+            "specialists: "
+            + "; ".join(
+                f"populations {','.join(map(str, pops))} in {', '.join(Path(w).name for w in ws)}"
+                for pops, ws in s.groups
+            )
+            + f"; the others in every world. Each set's t, c and scores: the means of "
+            f"{p.ltl.measure_runs} evaluations in every world once all converged"
+        )
     for q in res.populations:
         h = q.history[-1]
         if p.ltl.converge_failures < 0:
@@ -148,6 +163,9 @@ def header(s: Settings, out: Path, res: Result, p: params_mod.Params) -> str:
             best = q.chosen(p.ltl)
             fails = ", ".join(f"{w} {n}" for w, n in sorted(best.fails.items()))
             record = f"its set ran {best.evaluations} evaluations, failures: {fails}"
+        if res.measured is not None:
+            goals = ", ".join(f"{w} {n}" for w, n in res.measured[q.index].items())
+            record += f"; measured, goals of {p.ltl.measure_runs}: {goals}"
         lines.append(
             f"population {q.index}: {q.generation + 1} generations ({q.restarts} restarts), "
             f"best fitness {h['best']:.3f} ({FITNESS_SCALE_S:g} / (t + rho c)), "
@@ -250,9 +268,61 @@ def settings_from(args: argparse.Namespace) -> Settings:
     vary = getattr(args, "vary", "all")
     if vary != "all" and start is None:
         raise EvolveError(f"--vary {vary} needs --start: random robots have no skills to keep")
+    groups = _groups(getattr(args, "group", None) or (), worlds, args.populations)
     return Settings(
-        worlds, args.populations, args.size, args.mutation, args.seed, args.params, start, vary
+        worlds,
+        args.populations,
+        args.size,
+        args.mutation,
+        args.seed,
+        args.params,
+        start,
+        vary,
+        groups,
     )
+
+
+def _groups(
+    specs: list[str], worlds: tuple[str, ...], populations: int
+) -> tuple[tuple[tuple[int, ...], tuple[str, ...]], ...]:
+    """``--group POPS=WORLDS`` (``0,1,2=worlds/a.world,worlds/b.world``): those populations
+    evolve in those worlds alone, which must be among ``--world``; a population in no group
+    evolves in all of them."""
+    by_file = {Path(w).resolve(): w for w in worlds}
+    seen: set[int] = set()
+    out = []
+    for spec in specs:
+        pops_text, sep, worlds_text = spec.partition("=")
+        try:
+            pops = tuple(int(x) for x in pops_text.split(","))
+        except ValueError:
+            pops = ()
+        if not sep or not pops or not worlds_text:
+            raise EvolveError(
+                f"--group {spec!r}: expected POPULATIONS=WORLDS, e.g. "
+                "3,4=worlds/training-open.world"
+            )
+        bad = [k for k in pops if not 0 <= k < populations]
+        if bad:
+            raise EvolveError(
+                f"--group {spec!r}: population {bad[0]} out of range 0..{populations - 1}"
+            )
+        again = sorted(seen.intersection(pops))
+        if again or len(set(pops)) != len(pops):
+            k = again[0] if again else next(x for x in pops if pops.count(x) > 1)
+            raise EvolveError(f"--group {spec!r}: population {k} is in another group already")
+        seen.update(pops)
+        mine = []
+        for w in worlds_text.split(","):
+            file = by_file.get(Path(resolve_world(w)).resolve())
+            if file is None:
+                raise EvolveError(
+                    f"--group {spec!r}: {w} is not one of --world (the sets are measured in all "
+                    "of them)"
+                )
+            mine.append(file)
+        out.append((pops, tuple(mine)))
+    return tuple(out)
 
 
 def _check_world(world: str) -> None:

@@ -44,8 +44,8 @@ def load_checkpoint(path: Path, s: Settings) -> list[Population] | None:
                 f"{path}: checkpoint version {data.get('version')}, expected "
                 f"{CHECKPOINT_VERSION}; delete it to start again"
             )
-        # a checkpoint from before --start or --vary
-        saved = {"start": None, "vary": "all", **data["settings"]}
+        # a checkpoint from before --start, --vary or --group
+        saved = {"start": None, "vary": "all", "groups": [], **data["settings"]}
         if saved != s.as_dict():
             diff = ", ".join(
                 f"{k} {saved.get(k)!r} (now {v!r})"

@@ -39,6 +39,7 @@ result does not depend on the number of workers or the order in which evaluation
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable, Iterator
@@ -77,6 +78,13 @@ class Result:
     populations: list[Population]
     evaluations: int  # evaluations run by this invocation (not those before a resume)
     wall_s: float
+    #: with ``--group``: per population, each world's goals in the final measurement
+    measured: dict[int, dict[str, int]] | None = None
+
+
+#: The generation index the final measurement's seeds come from (no evolution gets there, so
+#: they are apart from every evaluation seed of the GA).
+MEASURE_GENERATION = 1_000_000
 
 
 def _tasks(s: Settings, pops: list[Population], p: params_mod.Params) -> list[dict]:
@@ -88,7 +96,7 @@ def _tasks(s: Settings, pops: list[Population], p: params_mod.Params) -> list[di
     return [
         make_task(
             [q.index, k],
-            s.worlds,
+            s.worlds_of(q.index),
             s.params,
             eval_seed(s.seed, q.index, q.generation, k),
             r,
@@ -127,6 +135,9 @@ def evolve(
         save_checkpoint(ckpt, s, pops)
         if progress is not None:
             progress({"generation_done": True, "populations": pops, "evaluations": n_eval})
+    if s.groups:
+        sets, measured, n = _measured_sets(s, pops, p, executor, progress, n_eval)
+        return Result(sets, pops, n, time.perf_counter() - t0, measured)
     sets = []
     for q in pops:
         best = q.chosen(p.ltl)
@@ -134,8 +145,70 @@ def evolve(
             BehaviourSet(
                 q.index,
                 float(best.task_time),
-                int(math.floor(float(best.collisions) + 0.5)),
+                _rounded(best.collisions),
                 tuple(best.behaviours),
             )
         )
     return Result(sets, pops, n_eval, time.perf_counter() - t0)
+
+
+def _rounded(collisions: float) -> int:
+    return int(math.floor(float(collisions) + 0.5))
+
+
+def _measured_sets(
+    s: Settings,
+    pops: list[Population],
+    p: params_mod.Params,
+    executor: Executor,
+    progress: Callable[[dict], None] | None,
+    n_eval: int,
+) -> tuple[list[BehaviourSet], dict[int, dict[str, int]], int]:
+    """Specialists (``--group``) evolved in different worlds, so their figures do not compare:
+    each population's set runs ``[ltl] measure_runs`` evaluations in every ``--world`` as it is
+    (no replacement), and its t, c and scores in the file are the means of those (chosen).
+    Eq. (1)'s mu and P = score mu then weigh sets measured in the same worlds."""
+    m = p.ltl.measure_runs
+    chosen = {q.index: q.chosen(p.ltl) for q in pops}
+    tasks = [
+        make_task(
+            [i, k],
+            s.worlds,
+            s.params,
+            eval_seed(s.seed, i, MEASURE_GENERATION, k),
+            robot,
+            replace=False,
+        )
+        for i, robot in chosen.items()
+        for k in range(m)
+    ]
+    runs: dict[int, list[dict]] = {i: [] for i in chosen}
+    for res in executor.imap(evaluate, tasks):
+        runs[res["key"][0]].append(res)
+        n_eval += 1
+        if progress is not None:
+            progress({"result": res, "populations": pops, "evaluations": n_eval})
+    sets, measured = [], {}
+    for i, robot in chosen.items():
+        rs = sorted(runs[i], key=lambda r: r["key"][1])  # the same means in any finishing order
+        scores = [
+            sum(float(r["behaviours"][j][-1]) for r in rs) / m
+            for j in range(len(rs[0]["behaviours"]))
+        ]
+        behaviours = tuple(
+            dataclasses.replace(b, score=round(sc, 3))
+            for b, sc in zip(robot.behaviours, scores, strict=True)
+        )
+        t = sum(r["task_time"] for r in rs) / m
+        c = sum(r["collisions"] for r in rs) / m
+        sets.append(BehaviourSet(i, round(t, 3), _rounded(c), behaviours))
+        measured[i] = {
+            Path(w).name: sum(
+                run["status"] == "goal"
+                for r in rs
+                for run in r["runs"]
+                if run["world"] == Path(w).name
+            )
+            for w in s.worlds
+        }
+    return sets, measured, n_eval

@@ -95,6 +95,16 @@ class Settings:
     start: str | None = None
     #: which behaviours mutation redraws (``--vary``, a key of :data:`VARY`)
     vary: str = "all"
+    #: specialists (``--group``): (populations, worlds) pairs; a population named in one
+    #: evolves in that group's worlds alone, the others in all of ``worlds``
+    groups: tuple[tuple[tuple[int, ...], tuple[str, ...]], ...] = ()
+
+    def worlds_of(self, population: int) -> tuple[str, ...]:
+        """The worlds population ``population`` evolves in."""
+        for pops, worlds in self.groups:
+            if population in pops:
+                return worlds
+        return self.worlds
 
     @property
     def varied(self) -> frozenset[int] | None:
@@ -104,6 +114,7 @@ class Settings:
     def as_dict(self) -> dict:
         d = dict(self.__dict__)
         d["worlds"] = list(self.worlds)
+        d["groups"] = [[list(pops), list(worlds)] for pops, worlds in self.groups]
         return d
 
 

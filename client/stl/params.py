@@ -157,6 +157,7 @@ class Ltl:
     max_generations: int = key("an integer >= 1", _at_least_1)
     time_limit_s: float = key("a time > 0 (s)", _pos)
     stuck_s: float = key("a time >= 0 (s)", _nonneg)
+    measure_runs: int = key("an integer >= 1", _at_least_1)
     timeout_weight: float = key(*NONNEG)
 
 
