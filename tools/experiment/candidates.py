@@ -47,7 +47,7 @@ PAPER = {
         "kinematics": "paper",
     },
     "selection": {"min_score": 0.0, "keep_current": False},
-    "reinforcement": {"restore": 0.0},
+    "reinforcement": {"restore": 0.0, "target_unfound": 0.0},
     "genome": {"unfinished_weight": 0.0},
 }
 #: tau1 and tau2 of the e-puck (IR 250 and 2400: 2.90 and 0.43 cm from the sensor by Webots'
@@ -113,6 +113,17 @@ STEPS = (
                     "reinforcement": {"restore": 0.5},
                 },
             ),
+        ),
+    ),
+    Step(
+        "search",
+        "a reward per cycle the target stays unseen ([reinforcement] target_unfound): the "
+        "spec's 0 rewards a search only when the target appears, so a search that circles in "
+        "the open is never marked down (issue 23); a cost lets the network move on to another "
+        "set's search",
+        tuple(
+            Candidate(f"unfound={v:g}", {"reinforcement": {"target_unfound": v}})
+            for v in (0.0, -0.5, -2.0, -8.0)
         ),
     ),
     Step(
