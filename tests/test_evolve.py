@@ -600,8 +600,9 @@ def test_shipped_genome_records_its_command_and_version():
     text = SHIPPED.read_text()
     assert (
         "# command: zenstage evolve --world worlds/training.world worlds/training-mirror.world "
-        "--populations 5 --size 20" in text
+        "worlds/training-open.world --populations 5 --size 20" in text
     )
+    assert "--group 3,4=worlds/training-open.world" in text and "# specialists: " in text
     assert "# fingerprint: {" in text
     assert "--mutation 0.05 --seed" in text
     assert "# zenstage " in text
@@ -652,15 +653,29 @@ def test_shipped_genome_finishes_the_training_world_in_20_of_20_idiotypic_runs()
 
 
 @pytest.mark.slow
-def test_the_shipped_genome_is_done_by_its_documented_command():
-    # genomes/README.md: the fingerprint in the genome's header must match what its command
-    # makes under today's defaults, or the command would evolve it again. The shipped genome
-    # was evolved in the room chain and its mirror (before the open room joined the defaults)
+@pytest.mark.parametrize(
+    "out, args",
+    [
+        (
+            "epuck-evolved.txt",
+            ["--start", "genomes/epuck-rooms.txt", "--vary", "unseen",
+             "--group", "0,1,2=worlds/training.world,worlds/training-mirror.world",
+             "--group", "3,4=worlds/training-open.world"],
+        ),
+        # the rooms' genome: the room chain and its mirror under the first rule
+        (
+            "epuck-rooms.txt",
+            ["--world", "worlds/training.world", "worlds/training-mirror.world",
+             "--params", "genomes/rooms-rule.toml"],
+        ),
+    ],
+)  # fmt: skip
+def test_the_shipped_genomes_are_done_by_their_documented_commands(out, args):
+    # genomes/README.md: the fingerprint in a genome's header must match what its command
+    # makes under today's defaults, or the command would evolve it again
     r = run_cli(
-        "evolve", "--seed", "1", "--size", "20",
-        "--world", "worlds/training.world", "worlds/training-mirror.world",
-        "--params", "genomes/rooms-rule.toml",
-        "--out", str(ROOT / "genomes" / "epuck-evolved.txt"), timeout=120,
+        "evolve", "--seed", "1", "--size", "20", *args,
+        "--out", str(ROOT / "genomes" / out), timeout=120,
     )  # fmt: skip
     assert r.returncode == 0, r.stderr
     assert "is done" in r.stderr
