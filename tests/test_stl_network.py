@@ -163,7 +163,7 @@ def test_link_matrix_follows_reinforcement():
 
 
 def test_a_search_that_finds_nothing_costs_target_unfound_per_cycle():
-    # [reinforcement] target_unfound (zenstage's, issue 23): 0 is the spec's silence
+    # [reinforcement] target_unfound (zenstage's, issue 23, calibrated): 0 is the spec's silence
     import dataclasses as dc
 
     from zenstage.client.stl import params as params_mod
@@ -172,9 +172,9 @@ def test_a_search_that_finds_nothing_costs_target_unfound_per_cycle():
     from zenstage.client.stl.sensing import BLOB_CENTRE, NO_BLOB, BlobInfo
 
     table = params_mod.defaults().reinforcement
-    assert table.target_unfound == 0.0
     args = (TARGET_UNSEEN, TARGET_UNSEEN, NO_BLOB, NO_BLOB, 0, False, True)
-    assert reward(*args, table, 0.1) == 0.0
+    assert reward(*args, table, 0.1) == table.target_unfound < 0.0  # the calibrated cost
+    assert reward(*args, dc.replace(table, target_unfound=0.0), 0.1) == 0.0  # the spec's
     costly = dc.replace(table, target_unfound=-2.0)
     assert reward(*args, costly, 0.1) == -2.0
     found = (TARGET_UNSEEN, 1, NO_BLOB, BlobInfo(True, BLOB_CENTRE, 40.0), 0, False, True)

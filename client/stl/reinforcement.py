@@ -10,7 +10,7 @@ the rewards and penalties are the named values of ``[reinforcement]`` in default
 - the previous antigen was target seen: ``target_lost`` if the target is no longer seen, else
   ``target_kept`` if its largest blob grew (by more than ``[target] growth``) or moved to centre;
 - the previous antigen was target unseen: ``target_found`` if the target is seen now, else
-  ``target_unfound`` (zenstage's, default 0: the spec has no penalty for a search that finds
+  ``target_unfound`` (zenstage's, calibrated; the spec has no penalty for a search that finds
   nothing, so nothing turns the network from a search that circles);
 - in every case ``stall`` as well if the wheels were driven but the robot did not move.
 """
