@@ -4,7 +4,8 @@ Stage refuses a move that would make a model's blocks overlap an obstacle (``Tes
 the pose stays and the model stalls. zenstage does the same with pymunk shapes: static obstacles
 are segments (the same edges the ray caster uses), robot bodies are convex polygons on kinematic
 bodies. Two numpy broad phases keep the cost flat for large swarms: a distance grid around the
-static geometry and a k-d tree over robot positions; only robots near something reach pymunk.
+static geometry and, between robots, every pair's distance (a k-d tree over their positions
+for large swarms); only robots near something reach pymunk.
 A long move is tested at intermediate poses, so no robot tunnels through a thin wall.
 """
 
@@ -16,7 +17,6 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 import pymunk
-from scipy.spatial import cKDTree
 
 from . import geometry
 
@@ -26,6 +26,10 @@ SUBSTEP_FRACTION = 0.5
 #: Cells of the static distance grid are at least this big (m); chosen for memory (<= 16 MB).
 MIN_GRID_CELL = 0.02
 MAX_GRID_CELLS = 2000
+#: Chosen: with more robots than this, the robot broad phase is a k-d tree (scipy, imported only
+#: then: it costs a fifth of a second at start-up); up to it, every pair's distance is cheaper
+#: (2026-12-22: 7 us against 15 us for 2 robots, 39 against 41 us for 64, 83 against 49 for 100).
+KDTREE_MIN_ROBOTS = 65
 
 
 @dataclass
@@ -105,6 +109,8 @@ class Physics:
         #: the step benchmark compares against).
         self.broadphase = True
         self._placed = np.full((len(movers), 3), np.nan)  # last pose given to each body
+        n = len(movers)
+        self._all_pairs = np.column_stack(np.triu_indices(n if n < KDTREE_MIN_ROBOTS else 0, 1))
         self._build_grid(resolution)
 
     def _register(self, s: pymunk.Shape, owner: int, z0: float, z1: float, model: int) -> None:
@@ -207,8 +213,7 @@ class Physics:
         if not self.broadphase:
             near[:] = True
         else:  # n > 1 here: one robot with the broad phase on went to _move_one
-            tree = cKDTree(old[:, :2])
-            pairs = tree.query_pairs(r=2.0 * float(reach.max()), output_type="ndarray")
+            pairs = self._pairs(old[:, :2], 2.0 * float(reach.max()))
             if len(pairs):
                 d = np.hypot(*(old[pairs[:, 0], :2] - old[pairs[:, 1], :2]).T)
                 close = d <= reach[pairs[:, 0]] + reach[pairs[:, 1]]
@@ -232,6 +237,15 @@ class Physics:
                 self.place(i, *o)
         self._placed[cand] = out[cand]
         return out, stalled
+
+    def _pairs(self, xy: np.ndarray, r: float) -> np.ndarray:
+        """(P, 2) robot pairs that may lie within ``r`` of each other: every pair for a few
+        robots (the caller tests their distance), a k-d tree's answer for many."""
+        if len(xy) < KDTREE_MIN_ROBOTS:
+            return self._all_pairs
+        from scipy.spatial import cKDTree
+
+        return cKDTree(xy).query_pairs(r=r, output_type="ndarray")
 
     def _blocked(self, i: int, o: list, nw: list, nsub: int, near: set[int]) -> bool:
         """Robot ``i`` moved from pose ``o`` to ``nw`` in ``nsub`` tests: does it overlap?
