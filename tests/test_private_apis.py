@@ -1,5 +1,5 @@
-"""The three private names of other libraries zenstage uses, each behind one small function:
-these fail loudly when a numpy, pymunk or Python changes them (zenstage itself would quietly
+"""The private names of other libraries zenstage uses, each behind one small function: these
+fail loudly when a numpy, pymunk, numba or Python changes them (zenstage itself would quietly
 take the slower public path, or a later exit hook).
 
 - ``numpy._core.umath.clip`` (``models/position.py`` ``clip_ufunc``): np.clip without its
@@ -7,7 +7,9 @@ take the slower public path, or a later exit hook).
 - ``pymunk._chipmunk.lib``, ``Space._space``, ``Body._body`` (``physics.py`` ``chipmunk``):
   a body placed by Chipmunk's own calls, as pymunk's setters place it;
 - ``threading._register_atexit`` (``zenoh_transport.py`` ``before_threads_join``): a hook
-  that runs before Python joins its threads.
+  that runs before Python joins its threads;
+- numba's probes for BLAS and cffi (``casters/jit.py`` ``HIDDEN``): numba loaded without
+  scipy.linalg and cffi, which no kernel uses.
 """
 
 from __future__ import annotations
@@ -82,3 +84,24 @@ def test_threading_has_its_pre_join_exit_hook_and_it_runs_before_the_join():
     )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr  # with a later hook the join would wait for ever
+
+
+def test_numba_probes_for_blas_and_cffi_where_jit_hides_them():
+    """``casters/jit.py`` imports numba with scipy.linalg and cffi hidden from the two modules
+    that probe for them (``jit.HIDDEN``): in a fresh interpreter neither package is loaded,
+    both probes said "not installed", a kernel still runs, and ``np.dot`` still compiles."""
+    probe = (
+        "import sys\n"
+        "import numpy as np\n"
+        "from zenstage.server.casters import jit, trig\n"
+        "nb = jit.numba()\n"
+        "assert trig.cos_sin(np.zeros(100))[0].tolist() == [1.0] * 100\n"
+        "import numba.core.typing.cffi_utils as cu, numba.np.arraymath as am\n"
+        "assert set(jit.HIDDEN) == {am.__name__, cu.__name__}\n"
+        "assert not am._HAVE_BLAS and not cu.SUPPORTED\n"
+        "assert not {'scipy.linalg', 'cffi'} & sys.modules.keys(), sorted(sys.modules)\n"
+        "dot = nb.njit(lambda a: np.dot(a, a))\n"
+        "assert dot(np.ones(3)) == 3.0 and 'scipy.linalg' in sys.modules\n"
+    )
+    r = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr

@@ -184,3 +184,25 @@ def test_the_compiled_math_is_the_c_librarys():
         for (px, py, a), (dx, dy, da) in zip(poses.tolist(), d.tolist(), strict=True)
     ]  # fmt: skip
     assert out.tolist() == [list(r) for r in ref]
+
+
+def test_a_few_elements_in_python_are_the_compiled_trig(monkeypatch):
+    """Until numba is loaded, a few elements go through Python's ``math`` (``trig.py``): the
+    same bits as the compiled kernels, in any shape."""
+    from zenstage.server.casters import jit, trig
+
+    x = np.random.default_rng(26).uniform(-8.0, 8.0, (trig.PYTHON_MAX_ELEMENTS // 4, 4))
+    monkeypatch.setattr(jit, "loaded", lambda: True)
+    assert not trig._small(x.size)
+    compiled = [*trig.cos_sin(x), trig.wrap(x), trig.arctan(x)]
+    poses, d = x[:, :3].copy(), x[:, 1:].copy() * 0.1
+    moved = np.empty_like(poses)
+    trig.advance(poses, d, moved)
+    monkeypatch.setattr(jit, "loaded", lambda: False)
+    assert trig._small(x.size)
+    python = [*trig.cos_sin(x), trig.wrap(x), trig.arctan(x)]
+    assert [a.tolist() for a in python] == [a.tolist() for a in compiled]
+    assert all(a.shape == x.shape for a in python)
+    out = np.empty_like(poses)
+    trig.advance(poses, d, out)
+    assert out.tolist() == moved.tolist()

@@ -29,12 +29,12 @@ Layout:
 from __future__ import annotations
 
 import math
+from types import ModuleType
 
 import numpy as np
-from numba import get_num_threads
 
 from . import fastpaint
-from .kernels import bin_segments, cast_all, cast_first, cast_first_parallel, place_edges
+from .jit import numba
 from .rays import ANY_HEIGHT, CameraView, Hits, Rays, Segments, color_bytes
 
 #: Chosen: about this many segments per grid cell on average (sizes each grid's cell).
@@ -73,17 +73,26 @@ def _box(edges: np.ndarray, cell: float) -> np.ndarray:
     return np.array([float(lo[0]), float(lo[1]), float(cell), nx, ny])
 
 
+def _kernels() -> ModuleType:
+    """The grid-walking kernels (``kernels.py``): numba's, imported by the first grid."""
+    from . import kernels
+
+    return kernels
+
+
 def _grid(edges: np.ndarray, base: int, cell: float) -> tuple:
     """The kernels' grid tuple (``kernels.py``) of ``edges``, whose first is segment ``base``."""
     box = _box(edges, cell)
-    start, items = bin_segments(edges, box[0], box[1], box[2], int(box[3]), int(box[4]))
+    k = _kernels()
+    start, items = k.bin_segments(edges, box[0], box[1], box[2], int(box[3]), int(box[4]))
     return (edges, base, box, start, items)
 
 
 class CompiledCaster:
     """The :class:`~.protocol.Caster` compiled: each ray walks a static and a moving grid.
 
-    Segment indices are the reference's: the static segments, then the robot templates.
+    Segment indices are the reference's: the static segments, then the robot templates. The
+    grids are binned, and numba loaded, when the first ray is cast or robot placed.
     """
 
     skips_unseen_bodies = True
@@ -95,7 +104,7 @@ class CompiledCaster:
         self.current = cur = Segments.concat([static, robot_templates])
         ns = len(static.edges)
         self.cell = _cell(static.edges) if ns else 1.0
-        self._static = _grid(np.ascontiguousarray(static.edges), 0, self.cell)
+        self._k: ModuleType | None = None  # the kernels, once the static grid is binned
         self._m_edges = np.ascontiguousarray(cur.edges[ns:])
         self._m_base = ns
         self._tmpl = np.ascontiguousarray(robot_templates.edges)
@@ -109,20 +118,35 @@ class CompiledCaster:
         )
         self._stamp = np.full(len(cur.edges), -1, dtype=np.int64)
         # no robot placed yet: an empty moving grid (nx 0) until the first update
-        idle = (self._m_edges, ns, np.zeros(5), np.zeros(1, np.int64), np.zeros(0, np.int64))
-        self._scene = (self._static, idle, self._filter, self._stamp)
+        self._moving = (
+            self._m_edges,
+            ns,
+            np.zeros(5),
+            np.zeros(1, np.int64),
+            np.zeros(0, np.int64),
+        )
+        self._scene: tuple = ()
         self._rgb = color_bytes(cur)
+
+    def _prepare(self) -> ModuleType:
+        """The kernels, and the static grid binned (once: the first cast or placement)."""
+        if self._k is None:
+            self._k = _kernels()
+            self._static = _grid(np.ascontiguousarray(self.static.edges), 0, self.cell)
+            self._scene = (self._static, self._moving, self._filter, self._stamp)
+        return self._k
 
     def update(self, poses: np.ndarray) -> None:
         """Place the robot bodies at ``poses`` (N, 3) and bin them."""
         if len(self._tmpl) == 0:
             return
-        place_edges(
+        k = self._k or self._prepare()
+        k.place_edges(
             self._tmpl, self._tslot, np.ascontiguousarray(poses, dtype=float), self._m_edges
         )
         self.current.edges[self._m_base :] = self._m_edges
-        moving = _grid(self._m_edges, self._m_base, _cell(self._m_edges))
-        self._scene = (self._static, moving, self._filter, self._stamp)
+        self._moving = _grid(self._m_edges, self._m_base, _cell(self._m_edges))
+        self._scene = (self._static, self._moving, self._filter, self._stamp)
 
     @staticmethod
     def _rays(rays: Rays) -> tuple:
@@ -143,14 +167,17 @@ class CompiledCaster:
 
     def first_hits(self, rays: Rays) -> Hits:
         """The nearest hit of every ray (its length and -1 on a miss)."""
+        k = self._k or self._prepare()
         if len(rays.ox) >= PARALLEL_MIN_RAYS:  # a block of rays a thread
-            return Hits(*cast_first_parallel(self._rays(rays), self._scene, get_num_threads()))
-        return Hits(*cast_first(self._rays(rays), self._scene))
+            blocks = numba().get_num_threads()
+            return Hits(*k.cast_first_parallel(self._rays(rays), self._scene, blocks))
+        return Hits(*k.cast_first(self._rays(rays), self._scene))
 
     def all_hits(self, rays: Rays) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Every hit (ray, segment, distance), sorted by ray, then distance, then segment."""
+        k = self._k or self._prepare()
         self._stamp[:] = -1  # stamps name rays of this call
-        return cast_all(self._rays(rays), self._scene)
+        return k.cast_all(self._rays(rays), self._scene)
 
     def paint(self, img, ri, si, t, view: CameraView) -> None:
         """One camera's hits into ``img``, hit by hit (``fastpaint.py``)."""

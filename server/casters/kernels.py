@@ -24,7 +24,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+
+from .jit import numba
+
+# numba's own decorators: these kernels call each other inside compiled code (``jit.py``)
+njit, prange = numba().njit, numba().prange
 
 _EPS = 1e-12
 #: numba's option (private, ``_nrt``) for a kernel that allocates nothing: no reference

@@ -13,7 +13,8 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+
+from .jit import njit
 
 #: Ray kinds: what a ray can see, one row of ``Segments.visible`` each (Stage's ranger_match,
 #: blob_match; a camera sees any body, a bumper what a robot can collide with). The scene says

@@ -11,6 +11,10 @@ numpy's SIMD kernels too, so only these functions had to move. glibc itself pick
 variants on CPUs with FMA and AVX2 (every x86-64 since Haswell and Zen, every AVX-512 one):
 the README's "Reliability" says what that leaves out. ``tests/test_reference.py`` checks the
 reference digests under numpy's default dispatch and with every dispatched extension off.
+
+Until numba is loaded (by a world that casts rays: ``jit.py``), a few elements go through
+Python's ``math`` instead, the same C library calls: a world of a few robots without sensors
+never imports numba, and ``tests/test_reference.py`` checks that both give the same bits.
 """
 
 from __future__ import annotations
@@ -18,7 +22,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from . import jit
+from .jit import njit
+
+#: Chosen: arrays up to this many elements go through Python's ``math`` while numba is not
+#: loaded (2 robots' poses: 2.5 us against 0.5 us compiled, and no 0.7 s to load numba).
+PYTHON_MAX_ELEMENTS = 64
 
 
 @njit(cache=True)
@@ -50,9 +60,8 @@ def _atan(a):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def advance(poses, d, out):  # pragma: no cover - compiled
-    """Poses (N, 3) moved by ``d`` (N, 3, each in its pose's frame) into ``out``:
-    x + dx c - dy s, y + dx s + dy c, wrap(a + da), in numpy's order of operations."""
+def _advance(poses, d, out):  # pragma: no cover - compiled
+    """:func:`advance`, compiled."""
     for i in range(poses.shape[0]):
         a = poses[i, 2]
         c, s = math.cos(a), math.sin(a)
@@ -62,12 +71,33 @@ def advance(poses, d, out):  # pragma: no cover - compiled
         out[i, 2] = math.atan2(math.sin(na), math.cos(na))
 
 
-def _apply(kernel, a):
-    """``kernel`` over the elements of ``a`` (any shape; a 1-D float array goes as it is)."""
+def _py_cos_sin(v: list[float]) -> tuple[np.ndarray, np.ndarray]:
+    return np.array([math.cos(x) for x in v]), np.array([math.sin(x) for x in v])
+
+
+def _py_wrap(v: list[float]) -> np.ndarray:
+    return np.array([math.atan2(math.sin(x), math.cos(x)) for x in v])
+
+
+def _py_atan(v: list[float]) -> np.ndarray:
+    return np.array([math.atan(x) for x in v])
+
+
+def _small(n: int) -> bool:
+    """Whether ``n`` elements go through Python's ``math`` (few, and numba not loaded)."""
+    return n <= PYTHON_MAX_ELEMENTS and not jit.loaded()
+
+
+def _apply(kernel, python, a):
+    """``kernel`` over the elements of ``a`` (any shape; a 1-D float array goes as it is), or
+    ``python`` over them as a list when they are few and numba is not loaded."""
     a = np.asarray(a, dtype=float)
-    if a.ndim == 1:
+    if _small(a.size):
+        out = python(a.reshape(-1).tolist())
+    elif a.ndim == 1:
         return kernel(a)
-    out = kernel(a.reshape(-1))
+    else:
+        out = kernel(a.reshape(-1))
     if isinstance(out, tuple):
         return tuple(o.reshape(a.shape) for o in out)
     return out.reshape(a.shape)
@@ -75,14 +105,29 @@ def _apply(kernel, a):
 
 def cos_sin(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(cos a, sin a) of a float array, element by element."""
-    return _apply(_cos_sin, a)
+    return _apply(_cos_sin, _py_cos_sin, a)
 
 
 def wrap(a: np.ndarray) -> np.ndarray:
     """``atan2(sin a, cos a)``: angles wrapped to (-pi, pi], Player's ``normalize``."""
-    return _apply(_wrap, a)
+    return _apply(_wrap, _py_wrap, a)
 
 
 def arctan(a: np.ndarray) -> np.ndarray:
     """``atan`` of a float array, element by element."""
-    return _apply(_atan, a)
+    return _apply(_atan, _py_atan, a)
+
+
+def advance(poses: np.ndarray, d: np.ndarray, out: np.ndarray) -> None:
+    """Poses (N, 3) moved by ``d`` (N, 3, each in its pose's frame) into ``out``:
+    x + dx c - dy s, y + dx s + dy c, wrap(a + da), in numpy's order of operations."""
+    if not _small(len(poses)):
+        _advance(poses, d, out)
+        return
+    rows = []
+    for (px, py, pa), (dx, dy, da) in zip(poses.tolist(), d.tolist(), strict=True):
+        c, s = math.cos(pa), math.sin(pa)
+        na = pa + da
+        heading = math.atan2(math.sin(na), math.cos(na))
+        rows.append((px + dx * c - dy * s, py + dx * s + dy * c, heading))
+    out[:] = rows

@@ -114,6 +114,8 @@ class Sensing:
 
     def sense(self, poses: np.ndarray, rng: np.random.Generator) -> None:
         """Every sensor's data for ``poses`` (done after each step)."""
+        if not self.arrays:  # no sensor: no robot body need be placed for a ray
+            return
         plan = self.fused
         fused_static = plan is not None and plan.static_only
         others = self._others

@@ -11,8 +11,8 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 
+from ...casters.jit import njit
 from ...casters.protocol import Caster
 from ...casters.raycast import BLOB, Hits, Rays, place_rays, ray_fan
 from .. import colors
