@@ -12,35 +12,32 @@ from __future__ import annotations
 
 import argparse
 import sys
+from importlib import import_module
 
 from ..client.options import said
 from ..server.sim.worldfile import WorldFileError
-from . import commands
-from .bench import commands as bench
 from .common import EXIT_USER_ERROR, UserError, version
-from .experiment import commands as experiment
-from .viewing import commands as viewing
-from .worldgen import commands as worldgen
 
-#: Every command in the order ``zenstage --help`` lists them: each adds its own parser (its
-#: options are beside its code, in the ``commands`` module of its folder).
-COMMANDS = (
-    commands.add_render,
-    commands.add_info,
-    commands.add_sim,
-    commands.add_serve,
-    commands.add_run,
-    commands.add_demo,
-    commands.add_evolve,
-    experiment.add_experiment,
-    worldgen.add_worldgen,
-    experiment.add_analyze,
-    experiment.add_calibrate,
-    viewing.add_record,
-    viewing.add_view,
-    viewing.add_replay,
-    bench.add_bench,
-)
+#: Every command in the order ``zenstage --help`` lists them, and the ``commands`` module of
+#: its folder, whose ``add_<command>`` adds its parser (its options are beside its code). A
+#: command's run loads only its own module's options (``zenstage sim`` not the viewer's).
+COMMANDS = {
+    "render": "commands",
+    "info": "commands",
+    "sim": "commands",
+    "serve": "commands",
+    "run": "commands",
+    "demo": "commands",
+    "evolve": "commands",
+    "experiment": "experiment.commands",
+    "worldgen": "worldgen.commands",
+    "analyze": "experiment.commands",
+    "calibrate": "experiment.commands",
+    "record": "viewing.commands",
+    "view": "viewing.commands",
+    "replay": "viewing.commands",
+    "bench": "bench.commands",
+}
 
 
 class Formatter(argparse.RawDescriptionHelpFormatter):
@@ -65,21 +62,35 @@ class Parser(argparse.ArgumentParser):
         raise SystemExit(EXIT_USER_ERROR)
 
 
-def build_parser() -> argparse.ArgumentParser:
+class Version(argparse.Action):
+    """``--version``: looks the installed version up only when asked (importlib.metadata)."""
+
+    def __init__(self, option_strings: list[str], dest: str, **kw) -> None:
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, **kw)
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        print(f"zenstage {version()}")
+        parser.exit()
+
+
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The ``zenstage`` parser: every command's, or only command ``only``'s."""
     p = Parser(prog="zenstage", description=__doc__, formatter_class=Formatter)
-    p.add_argument("--version", action="version", version=f"zenstage {version()}")
+    p.add_argument("--version", action=Version, help="show zenstage's version and exit")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=Parser)
 
     def command(name: str, text: str, **kw) -> argparse.ArgumentParser:
         return sub.add_parser(name, help=text, description=text, formatter_class=Formatter, **kw)
 
-    for add in COMMANDS:
-        add(command)
+    for name, module in COMMANDS.items():
+        if only is None or name == only:
+            getattr(import_module(f".{module}", __package__), f"add_{name}")(command)
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else argv
+    parser = build_parser(argv[0] if argv and argv[0] in COMMANDS else None)
     args, extra = parser.parse_known_args(argv)
     if extra and args.command != "run":
         sub = f"zenstage {args.command}"

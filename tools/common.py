@@ -15,7 +15,6 @@ import functools
 import hashlib
 import json
 from collections.abc import Callable
-from importlib import metadata
 from pathlib import Path
 
 from ..client.exitcodes import (  # noqa: F401  (re-exported: every command's one import)
@@ -67,6 +66,8 @@ def resolve_world(name: str) -> str:
 
 def version() -> str:
     """zenstage's installed version."""
+    from importlib import metadata  # 20 ms: only --version and the run records need it
+
     try:
         return metadata.version("zenstage")
     except metadata.PackageNotFoundError:  # pragma: no cover - run from a bare checkout
