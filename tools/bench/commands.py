@@ -3,8 +3,9 @@
 Absolute times drift on shared machines; ratios measured side by side hold. The benchmarks are
 this folder's modules (``sim.py``: the simulation step and the sensors; ``loop.py``: lockstep
 over Zenoh, the soak, the view, the Gym env; ``runs.py``: the evolution and the experiment;
-``stl.py``: the STL controller's CPU time); this module is the command's option, their table
-and their printers, and imports each only when it runs.
+``stl.py``: the STL controller's CPU time; ``startup.py``: a fresh command's start-up); this
+module is the command's option, their table and their printers, and imports each only when it
+runs.
 """
 
 from __future__ import annotations
@@ -96,6 +97,21 @@ def _run_step(steps: int) -> dict:
     return bench_step(steps)
 
 
+def _run_startup(steps: int) -> dict:
+    from .startup import bench_startup
+
+    return bench_startup(steps)
+
+
+def _print_startup(res: dict) -> None:
+    for name, c in res["cases"].items():
+        print(f"{name:28s} {c['wall_s']:6.3f} s wall, {c['cpu_s']:6.3f} s CPU (median)")
+    t = res.get("target")
+    if t:
+        met = "met" if t["got"] <= t["sim_stage_simple_wall_s_max"] else "NOT met"
+        print(f"target: Stage's simple.world <= {t['sim_stage_simple_wall_s_max']} s: {met}")
+
+
 def _run_sensors(steps: int) -> dict:
     from .sim import bench_sensors
 
@@ -106,6 +122,7 @@ def _run_sensors(steps: int) -> dict:
 BENCHMARKS = {
     "step": (_run_step, _print_step),
     "sensors": (_run_sensors, _print_sensors),
+    "startup": (_run_startup, _print_startup),
     "loop": (_run_loop, _print_fields),
     "soak": (_run_soak, _print_fields),
     "view": (_run_view, _print_fields),
@@ -132,9 +149,14 @@ def add_bench(command: Command) -> None:
     b = command("bench", "benchmarks: figures and ratios against a baseline of the same run")
     b.add_argument(
         "what",
-        choices=["step", "sensors", "loop", "soak", "view", "gym", "stl", "evolve", "experiment"],
+        choices=list(BENCHMARKS),
         help="what to measure",
     )
     b.add_argument("--json", action="store_true", help="print one JSON object")
-    b.add_argument("--steps", type=count, default=0, help="steps per case (0: automatic)")
+    b.add_argument(
+        "--steps",
+        type=count,
+        default=0,
+        help="steps per case, or rounds of start-ups for startup (0: automatic)",
+    )
     b.set_defaults(func=main)

@@ -1,0 +1,48 @@
+"""What a command's start-up loads (issue 26: nothing a world does not use): ``zenstage sim``
+in a fresh interpreter, on a world whose robots have no sensor and on Stage's simple.world.
+Which modules are loaded, never how long they take (the timings are ``zenstage bench
+startup``'s)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+from conftest import STAGE_WORLDS
+from zenstage.tools.bench.sim import arena_world_text
+
+#: Packages a start-up may do without, and what each costs it (2026-12-22, this machine).
+HEAVY = (
+    "numba",  # 0.2-0.3 s, and 0.3 s more for its first kernel
+    "scipy.spatial",  # 0.2 s: the k-d tree of large swarms only
+    "scipy.linalg",  # 0.2-0.3 s: numba's BLAS probe
+    "cffi",  # 40 ms: numba's cffi support
+    "zenoh",
+    "msgspec",  # the wire: only commands that talk over Zenoh
+)
+
+
+def _loaded_by_sim(world: str, *opts: str) -> set[str]:
+    """The HEAVY modules loaded once ``zenstage sim world`` has run in a fresh interpreter."""
+    probe = (
+        "import sys\nfrom zenstage.tools import cli\n"
+        f"assert cli.main(['sim', {world!r}, '-q', '--no-progress', *{list(opts)!r}]) == 0\n"
+        f"print(' '.join(m for m in {HEAVY!r} if m in sys.modules))"
+    )
+    r = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    return set(r.stdout.splitlines()[-1].split())
+
+
+def test_a_world_without_sensors_loads_no_compiler_and_no_scipy(tmp_path):
+    world = tmp_path / "bots.world"
+    world.write_text(arena_world_text(3, seed=26, size=6.0))  # 3 robots: the pair broad phase
+    assert _loaded_by_sim(str(world), "--steps", "20", "--speed", "0.4", "0.3") == set()
+
+
+def test_stages_simple_world_loads_numba_but_not_what_numba_could_use():
+    world = STAGE_WORLDS / "simple.world"
+    if not world.exists():
+        pytest.skip(f"no {world}")
+    assert _loaded_by_sim(str(world), "--steps", "2", "--speed", "0.2", "0.4") == {"numba"}
