@@ -20,6 +20,7 @@ HEAVY = (
     "cffi",  # 40 ms: numba's cffi support
     "zenoh",
     "msgspec",  # the wire: only commands that talk over Zenoh
+    "tqdm",  # the progress line: only when one is drawn
 )
 
 

@@ -2,7 +2,8 @@
 
 ``zenstage sim`` and ``zenstage serve`` show it on stderr when stderr is a terminal (or with
 ``--progress``); pipes and logs get nothing. It is drawn by tqdm, at most every
-``REFRESH_S`` of wall time, and costs the loop one clock read per step.
+``REFRESH_S`` of wall time, and costs the loop one clock read per step. Without a line to
+draw, tqdm is not even imported (its import and its multiprocessing lock: 20-40 ms of a start).
 """
 
 from __future__ import annotations
@@ -10,8 +11,6 @@ from __future__ import annotations
 import sys
 import threading
 import time
-
-from tqdm import tqdm
 
 #: Chosen: the line is redrawn at most this often (s of wall time).
 REFRESH_S = 0.5
@@ -28,6 +27,12 @@ class RunProgress:
     def __init__(self, interval_sim: float, total_steps: int | None = None, enabled=True) -> None:
         self.interval_sim = interval_sim
         self.enabled = enabled
+        self.t0 = self._last = time.perf_counter()
+        self._steps0 = 0
+        if not enabled:
+            return
+        from tqdm import tqdm
+
         self.bar = tqdm(
             total=total_steps,
             unit="step",
@@ -39,8 +44,6 @@ class RunProgress:
             if total_steps
             else "{n_fmt} steps [{elapsed}{postfix}]",
         )
-        self.t0 = self._last = time.perf_counter()
-        self._steps0 = 0
 
     def update(self, steps: int, sim_time: float, note: str = "") -> None:
         if not self.enabled:
@@ -63,7 +66,9 @@ class RunProgress:
 
     def close(self, steps: int | None = None, sim_time: float | None = None) -> None:
         """End the line; given the loop's last count and sim time, with the whole run's rate."""
-        if self.enabled and steps is not None:
+        if not self.enabled:
+            return
+        if steps is not None:
             rate = steps / max(time.perf_counter() - self.t0, 1e-9)
             self._show(steps, sim_time if sim_time is not None else 0.0, rate, "")
         self.bar.close()
