@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from zenstage.client import weblobs
@@ -20,7 +22,9 @@ from zenstage.client.stl.sensing import (
 )
 
 P = params.load()
-EP, PI = P.epuck, P.pioneer
+#: The paper's sonar thresholds tau1 = 0.15 m, tau2 = 0.04 m (the defaults hold the calibrated
+#: ones; the grouping and priorities below do not depend on which).
+EP, PI = P.epuck, dataclasses.replace(P.pioneer, obstacle_m=0.15, collision_m=0.04)
 
 
 def ir(index: int, value: float) -> list[float]:

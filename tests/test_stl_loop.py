@@ -80,15 +80,19 @@ def test_pinned_robot_idiotypic_switches_sooner(write_world):
     world = write_world(PINNED_WORLD, "pinned.world")
     g = genome.parse(PINNED_GENOME, "pinned.genome")
     cycles = {}
-    # the case was worked out with k1 = 0.05, b = 0.002 and eq. (2)/(3) (pinned here: the
-    # calibrated constants may move; with k1 = 0.01 it switches one cycle later)
+    # the case was worked out with k1 = 0.05, b = 0.002, eq. (2)/(3) and the paper's sonar
+    # thresholds (pinned here: the calibrated constants may move; with k1 = 0.01 it switches
+    # one cycle later, and the calibrated tau2 of 0.006 m reads the wall as an obstacle)
     import dataclasses
 
     d = params.defaults()
     p = dataclasses.replace(
         d,
         idiotypic=dataclasses.replace(d.idiotypic, k1=0.05, b=0.002),
-        pioneer=dataclasses.replace(d.pioneer, kinematics="paper"),
+        pioneer=dataclasses.replace(
+            d.pioneer, kinematics="paper", obstacle_m=0.15, collision_m=0.04
+        ),
+        reinforcement=dataclasses.replace(d.reinforcement, target_unfound=0.0),
     )
     for mode in ("idiotypic", "rl"):
         lines = _run_log(world, g, "pioneer", mode, seed=1, cycles=12, p=p)

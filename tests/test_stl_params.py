@@ -14,8 +14,6 @@ PAPER = {
     "fitness.rho": 8.0,
     "epuck.obstacle_ir": 250.0,
     "epuck.collision_ir": 2400.0,
-    "pioneer.obstacle_m": 0.15,
-    "pioneer.collision_m": 0.04,
     "pioneer.psi_rad": 0.00683,
     "pioneer.wheel_radius_m": 0.095,
     "pioneer.epuck_wheel_radius_m": 0.0205,
@@ -46,6 +44,14 @@ def test_every_default_is_marked_paper_or_chosen():
         for f in dataclasses.fields(getattr(p, s.name))
     ]
     assert sorted(keys) == sorted(fields)
+
+
+def test_the_papers_sonar_thresholds_are_the_calibrations_paper_reading():
+    # tau1 and tau2 are calibrated now ([chosen]); the paper's 0.15 and 0.04 m stay its start
+    from zenstage.tools.experiment.candidates import PAPER as READING
+
+    assert (READING["pioneer"]["obstacle_m"], READING["pioneer"]["collision_m"]) == (0.15, 0.04)
+    assert params.load().pioneer.collision_m < params.load().pioneer.obstacle_m
 
 
 def test_paper_values():

@@ -109,11 +109,16 @@ BEFORE_KEY = {
 @functools.cache
 def params_digest(params: str | None, skip: tuple[str, ...] = ()) -> str:
     """Content hash of the parameters in effect (defaults.toml with ``params`` over it),
-    leaving out the sections in ``skip`` (those a phase never reads) and any key of
+    leaving out the sections (or ``section.key`` names) in ``skip`` (those a phase never
+    reads) and any key of
     ``BEFORE_KEY`` at its before-the-key value."""
     from ..client.stl import params as params_mod
 
     d = {k: v for k, v in dataclasses.asdict(params_mod.load(params)).items() if k not in skip}
+    for name in skip:  # "section.key": one key the phase does not read
+        section, _, key = name.partition(".")
+        if key and section in d:
+            d[section].pop(key, None)
     for (section, key), value in BEFORE_KEY.items():
         if section in d and d[section].get(key, value) == value:
             d[section].pop(key, None)

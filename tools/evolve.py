@@ -72,7 +72,9 @@ def command_line(s: Settings, out: Path) -> str:
 
 
 #: Parameter sections the LTL phase never reads: they do not change an evolution's result.
-LTL_UNREAD = ("pioneer", "idiotypic", "genome")
+#: ``reinforcement.target_unfound`` is the STL's: an evaluation reads it as 0
+#: (``client/ltl/evaluation.py``'s ``ltl_params``).
+LTL_UNREAD = ("pioneer", "idiotypic", "genome", "reinforcement.target_unfound")
 FINGERPRINT_TAG = "fingerprint: "
 
 

@@ -28,13 +28,21 @@ PROGRESS_STEP_M = 0.02
 _CACHE: dict[tuple[str, str], tuple[Any, float, params_mod.Params, Route]] = {}
 
 
+def ltl_params(params: str | None) -> params_mod.Params:
+    """The parameters an evaluation runs under: ``params`` over the defaults, with the STL's
+    ``[reinforcement] target_unfound`` at 0. The LTL's own cost of a search that finds nothing
+    is ``[ltl] unseen_penalty``; target_unfound is calibrated on the Pioneer for the STL
+    (issue 23), after the genome is made, and must not change the evolution that made it."""
+    return params_mod.load(params).replace("reinforcement", target_unfound=0.0)
+
+
 def _world_and_params(world: str, params: str | None):
     key = (world, params or "")
     if key not in _CACHE:
         from ...server.sim import world as world_mod
 
         w = world_mod.load(world, 0)
-        _CACHE[key] = (w, w.quit_time, params_mod.load(params), Route(w))
+        _CACHE[key] = (w, w.quit_time, ltl_params(params), Route(w))
     return _CACHE[key]
 
 
