@@ -147,3 +147,35 @@ def test_an_epuck_alone_with_its_camera_sees_what_the_reference_sees():
     assert one.state_hash() == ref.state_hash()
     a, b = one.sensors.array_of("camera"), ref.sensors.array_of("camera")
     assert all(np.array_equal(x, y) for x, y in zip(a.images, b.images, strict=True))
+
+
+def test_a_few_bodies_behind_circles_give_the_robot_grids_answers(monkeypatch):
+    """Up to FEW_BODIES robots are tested behind bounding circles instead of a grid binned
+    over them: the same first hits and all hits, bit for bit, rays grazing the bodies too."""
+    from zenstage.server.casters import fastcast
+
+    w = world_mod.load(str(Path(STAGE_WORLDS) / "simple.world"), 1)
+    few = CompiledCaster(*w.scene.ray_segments(), len(w.positions))
+    monkeypatch.setattr(fastcast, "FEW_BODIES", 0)
+    grid = CompiledCaster(*w.scene.ray_segments(), len(w.positions))
+    assert len(few._bodies[0]) == 2 and len(grid._bodies[0]) == 0
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        poses = w.poses.copy()
+        poses[1, :2] = poses[0, :2] + rng.uniform(-0.6, 0.6, 2)  # the two Pioneers close
+        poses[:, 2] = rng.uniform(-np.pi, np.pi, 2)
+        few.update(poses)
+        grid.update(poses)
+        n = 3000
+        robot = rng.integers(-1, 2, n)
+        ox = np.where(robot >= 0, poses[np.maximum(robot, 0), 0], poses[0, 0])
+        oy = np.where(robot >= 0, poses[np.maximum(robot, 0), 1], poses[0, 1])
+        ox, oy = ox + rng.normal(0, 0.4, n), oy + rng.normal(0, 0.4, n)
+        ang, length = rng.uniform(-np.pi, np.pi, n), rng.uniform(0.01, 3.0, n)
+        for kind in range(KINDS):
+            rays = Rays(ox, oy, ang, length, rng.uniform(0.0, 0.6, n), robot, kind)
+            a, b = few.first_hits(rays), grid.first_hits(rays)
+            assert a.dist.tobytes() == b.dist.tobytes() and np.array_equal(a.seg, b.seg)
+            assert np.sum(a.seg >= len(few.static.edges)) > 50  # bodies are hit
+            for x, y in zip(few.all_hits(rays), grid.all_hits(rays), strict=True):
+                assert x.tobytes() == y.tobytes()

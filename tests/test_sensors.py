@@ -247,29 +247,58 @@ def _segs(edges: np.ndarray, slot: int) -> raycast.Segments:
     )
 
 
-def test_compiled_nearest_sample_reduction_equals_numpy():
-    """The compiled sonar reduction picks what numpy's argmin picks (first least range, first
-    NaN), with ties and misses, and the same intensities."""
-    from zenstage.server.sim.models.ranger import _nearest_samples
+def _ranger_world(tmp_path, rng, i: int) -> str:
+    """A world of one robot whose ranger has 1-6 sensors of random samples, reductions and
+    lookup tables (a Stage laser's 180 samples among them now and then)."""
+    sensors = []
+    for _ in range(int(rng.integers(1, 7))):
+        samples = int(rng.choice([1, 2, 3, 7, 8, 9, 16, 33, 128, 180]))
+        reduce = str(rng.choice(["nearest", "mean", "first"]))
+        table = "lookup [ 0 4000 0.1  0.05 2000 0.2  0.1 100 0 ]" if rng.random() < 0.3 else ""
+        sensors.append(
+            f"sensor( pose [ 0 0 0 {int(rng.integers(-180, 180))} ] fov 40 samples {samples} "
+            f'range [ 0 {float(rng.uniform(0.1, 5)):.2f} ] reduce "{reduce}" {table} )'
+        )
+    text = (
+        "define wall model ( obstacle_return 1 ranger_return 0.5 )\n"
+        "wall( pose [ 1 0 0 0 ] size [ 0.1 2 0.5 ] )\n"
+        "wall( pose [ 0 1 0 0 ] size [ 2 0.1 0.5 ] ranger_return 0.9 )\n"
+        f'position( name "r0" size [ 0.2 0.2 0.2 ] ranger( {" ".join(sensors)} ) )\n'
+    )
+    path = tmp_path / f"rangers{i}.world"
+    path.write_text(text)
+    return str(path)
+
+
+def test_compiled_sample_reduction_equals_numpy(tmp_path):
+    """The compiled reduction of every kind of ranger (nearest, mean, first; lookup tables;
+    mixed sample counts; ties, misses and NaN) is bit for bit numpy's."""
+    from zenstage.server.sim.models.ranger import PAIRWISE_BLOCK, _reduce_samples
+    from zenstage.server.sim.world import load
 
     rng = np.random.default_rng(7)
-    for trial in range(300):
-        k, c = int(rng.integers(1, 20)), int(rng.integers(1, 6))
-        n = k * c + int(rng.integers(0, 5))
-        d = np.round(rng.uniform(0.0, 5.0, n), 1)  # rounded: ties are common
-        if trial % 3 == 0:
-            d[rng.integers(0, n, 2)] = np.nan
-        seg = rng.integers(-1, 30, n)
-        ret = rng.uniform(0.0, 1.0, 30)
-        simple = rng.permutation(n)[: k * c].reshape(k, c)
-        v, inten, values, intensity = _nearest_samples(d, seg, ret, simple)
-        want_i = np.where(seg >= 0, ret[np.maximum(seg, 0)], 0.0)
-        j = np.argmin(d[simple], axis=1)
-        pick = simple[np.arange(k), j]
-        np.testing.assert_array_equal(v, d)
-        np.testing.assert_array_equal(inten, want_i)
-        np.testing.assert_array_equal(values, d[pick])
-        np.testing.assert_array_equal(intensity, want_i[pick])
+    for trial in range(60):
+        w = load(_ranger_world(tmp_path, rng, trial))
+        a = w.sensors.arrays["ranger"]
+        long_mean = np.any((a.reduce == 1) & (a.counts > PAIRWISE_BLOCK))
+        assert a.compiled_reduce != long_mean  # such a sensor is reduced by numpy
+        if long_mean:
+            continue
+        ret = w.caster.current.ranger_return
+        n = len(a.local)
+        for _ in range(10):
+            v = np.round(rng.uniform(0.0, 5.0, n), 1)  # rounded: ties are common
+            v *= 10.0 ** rng.integers(-6, 6, n)  # wide magnitudes: the summation order shows
+            if rng.random() < 0.3:
+                v[rng.integers(0, n, 2)] = np.nan
+            seg = rng.integers(-1, len(ret), n)
+            got = _reduce_samples(
+                v, seg, ret, a.pad, a.counts, a.reduce, a.is_lookup, a.single is not None
+            )
+            want = a.reduce_numpy(v, seg, ret)
+            for g, x in zip(got, want, strict=True):
+                np.testing.assert_array_equal(g, x)
+                assert g.tobytes() == x.tobytes()  # the same bits (NaN, signed zeros too)
 
 
 def test_compiled_colour_runs_equal_numpy_runs():

@@ -43,6 +43,13 @@ SEGMENTS_PER_CELL = 2.0
 CELL_MIN, CELL_MAX = 0.05, 4.0
 #: Chosen: at most this many cells in a grid (a huge empty world gets bigger cells).
 MAX_CELLS = 4_000_000
+#: Chosen: with at most this many robot bodies, a ray tests each body behind its bounding
+#: circle instead of walking a grid binned over the robots each step (Stage's simple.world,
+#: 2 Pioneers: the bodies' share of a 392-ray cast 40 -> 5 us, 2026-12-22).
+FEW_BODIES = 16
+#: Chosen: a bounding circle's margin over its body's farthest vertex (relative and m), so
+#: that rounding in placing the edges never puts one outside it.
+CIRCLE_MARGIN = (1e-9, 1e-9)
 #: Chosen: a batch of at least this many rays is cast on all of numba's threads (a thread
 #: start costs more than a small batch: one Pioneer's 128 rays take about 20 us).
 PARALLEL_MIN_RAYS = 4096
@@ -106,6 +113,8 @@ class CompiledCaster:
         self.cell = _cell(static.edges) if ns else 1.0
         self._k: ModuleType | None = None  # the kernels, once the static grid is binned
         self._m_edges = np.ascontiguousarray(cur.edges[ns:])
+        #: the placed robot edges are the current segments' own rows (no copy a step)
+        self._m_view = np.shares_memory(self._m_edges, cur.edges)
         self._m_base = ns
         self._tmpl = np.ascontiguousarray(robot_templates.edges)
         self._tslot = np.ascontiguousarray(robot_templates.slot)
@@ -127,13 +136,34 @@ class CompiledCaster:
         )
         self._scene: tuple = ()
         self._rgb = color_bytes(cur)
+        self._bodies = self._few_bodies()
+
+    def _few_bodies(self) -> tuple:
+        """The kernels' ``bodies`` (``kernels._bodies``): each body's bounding circle (placed
+        each step) and edges, for up to FEW_BODIES bodies; none (zero circles) for more."""
+        slots = np.unique(self._tslot)
+        if not 0 < len(slots) <= FEW_BODIES:
+            return (np.zeros((0, 3)), np.zeros(1, np.int64), np.zeros(0, np.int64))
+        order = np.argsort(self._tslot, kind="stable")
+        start = np.searchsorted(self._tslot[order], slots, side="left")
+        start = np.append(start, len(order)).astype(np.int64)
+        t = self._tmpl
+        far = np.maximum(np.hypot(t[:, 0], t[:, 1]), np.hypot(t[:, 2], t[:, 3]))
+        rel, ab = CIRCLE_MARGIN
+        radius = np.array(
+            [far[order[a:b]].max() for a, b in zip(start[:-1], start[1:], strict=True)]
+        )
+        self._body_slot = slots.astype(np.int64)
+        self._body_radius = radius * (1.0 + rel) + ab
+        circles = np.full((len(slots), 3), -1.0)  # radius -1: not placed yet
+        return (circles, start, order.astype(np.int64))
 
     def _prepare(self) -> ModuleType:
         """The kernels, and the static grid binned (once: the first cast or placement)."""
         if self._k is None:
             self._k = _kernels()
             self._static = _grid(np.ascontiguousarray(self.static.edges), 0, self.cell)
-            self._scene = (self._static, self._moving, self._filter, self._stamp)
+            self._scene = (self._static, self._moving, self._filter, self._stamp, self._bodies)
         return self._k
 
     def update(self, poses: np.ndarray) -> None:
@@ -141,12 +171,22 @@ class CompiledCaster:
         if len(self._tmpl) == 0:
             return
         k = self._k or self._prepare()
-        k.place_edges(
-            self._tmpl, self._tslot, np.ascontiguousarray(poses, dtype=float), self._m_edges
-        )
-        self.current.edges[self._m_base :] = self._m_edges
-        self._moving = _grid(self._m_edges, self._m_base, _cell(self._m_edges))
-        self._scene = (self._static, self._moving, self._filter, self._stamp)
+        if len(self._bodies[0]):  # a few bodies: placed, each behind its circle, no grid
+            k.place_bodies(
+                self._tmpl, self._tslot, np.ascontiguousarray(poses, dtype=float), self._m_edges,
+                self._body_slot, self._body_radius, self._bodies[0],
+            )  # fmt: skip
+            if not self._m_view:
+                self.current.edges[self._m_base :] = self._m_edges
+            return
+        box, start, items = k.place_and_bin(
+            self._tmpl, self._tslot, np.ascontiguousarray(poses, dtype=float), self._m_edges,
+            SEGMENTS_PER_CELL, CELL_MIN, CELL_MAX, MAX_CELLS,
+        )  # fmt: skip
+        if not self._m_view:
+            self.current.edges[self._m_base :] = self._m_edges
+        self._moving = (self._m_edges, self._m_base, box, start, items)
+        self._scene = (self._static, self._moving, self._filter, self._stamp, self._bodies)
 
     @staticmethod
     def _rays(rays: Rays) -> tuple:

@@ -9,11 +9,12 @@ take two plain tuples (numba reads a plain tuple's type in C; a NamedTuple costs
 more a call):
 
 - ``rays``: ``(ox, oy, angle, length, z, slot, kind)``, arrays of one length;
-- ``scene``: ``(static grid, moving grid, filter, stamp)``, where a grid is ``(edges (S, 4),
-  base, box (x0, y0, cell, nx, ny), start (nx*ny+1,), items)`` (segments binned in cells,
-  CSR; ``base`` the global index of ``edges[0]``), the filter is ``(visible (kinds, S), slot,
-  zmin, zmax, any_height (kinds,))`` by global index, and ``stamp`` (S,) marks the segments a
-  ray has tested.
+- ``scene``: ``(static grid, moving grid, filter, stamp, bodies)``, where a grid is ``(edges
+  (S, 4), base, box (x0, y0, cell, nx, ny), start (nx*ny+1,), items)`` (segments binned in
+  cells, CSR; ``base`` the global index of ``edges[0]``), the filter is ``(visible (kinds, S),
+  slot, zmin, zmax, any_height (kinds,))`` by global index, ``stamp`` (S,) marks the segments a
+  ray has tested, and ``bodies`` (``_bodies``) holds a few robots' bounding circles: with any,
+  rays test the robots behind their circles and the moving grid is not binned.
 
 The per-ray helpers are inlined (``inline="always"``): a call that passes two dozen arrays
 took about 40% of a 128-ray cast.
@@ -86,6 +87,44 @@ def place_edges(templates, tslot, poses, out):
         out[e, 3] = py + x1 * s + y1 * c
 
 
+@njit(cache=True)
+def place_and_bin(templates, tslot, poses, out, per_cell, cell_min, cell_max, max_cells):
+    """The robots' grid of one step in one call: ``place_edges`` into ``out``, then a grid
+    over the placed edges' box with ``fastcast._cell``'s cell and ``fastcast._box``'s extent
+    (the same arithmetic), binned by ``bin_segments``. Returns the grid's (box, start, items).
+    """
+    place_edges(templates, tslot, poses, out)
+    n = out.shape[0]
+    lo_x, lo_y, hi_x, hi_y = np.inf, np.inf, -np.inf, -np.inf
+    for e in range(n):
+        for c in (0, 2):
+            lo_x, hi_x = min(lo_x, out[e, c]), max(hi_x, out[e, c])
+            lo_y, hi_y = min(lo_y, out[e, c + 1]), max(hi_y, out[e, c + 1])
+    area = max(hi_x - lo_x, 0.1) * max(hi_y - lo_y, 0.1)
+    cell = min(max(math.sqrt(area * per_cell / n), cell_min), cell_max)
+    bx, by = lo_x - cell * 0.5, lo_y - cell * 0.5
+    ex, ey = hi_x + cell * 0.5, hi_y + cell * 0.5
+    nx = max(1, int(math.ceil((ex - bx) / cell)))
+    ny = max(1, int(math.ceil((ey - by) / cell)))
+    while nx * ny > max_cells:
+        cell *= 2.0
+        nx = max(1, int(math.ceil((ex - bx) / cell)))
+        ny = max(1, int(math.ceil((ey - by) / cell)))
+    box = np.array([bx, by, cell, float(nx), float(ny)])
+    start, items = bin_segments(out, bx, by, cell, nx, ny)
+    return box, start, items
+
+
+@njit(cache=True)
+def place_bodies(templates, tslot, poses, out, body_slot, radius, circles):
+    """``place_edges`` into ``out``, and each body's bounding circle at its robot's pose."""
+    place_edges(templates, tslot, poses, out)
+    for b in range(body_slot.shape[0]):
+        circles[b, 0] = poses[body_slot[b], 0]
+        circles[b, 1] = poses[body_slot[b], 1]
+        circles[b, 2] = radius[b]
+
+
 @njit(cache=True, inline="always")
 def _slab(o, d, lo, hi, t0, t1):
     """[t0, t1] narrowed to where o + t d lies in [lo, hi] (one axis); t0 > t1 when nowhere."""
@@ -119,15 +158,19 @@ def _axis(o, d, lo, i, cell):
 
 @njit(cache=True, inline="always")
 def _hit(ox, oy, dx, dy, length, e):
-    """The reference's intersection (``raycast.distances``) for one pair: distance, or inf."""
+    """The reference's intersection (``raycast.distances``) for one pair: distance, or inf.
+    ``t`` first: most segments a ray is tested against lie behind it or beyond its reach, and
+    then ``u`` (a second division) is never needed; the same quotients, so the same bits."""
     ex, ey = e[2] - e[0], e[3] - e[1]
     den = dx * ey - dy * ex
     if not abs(den) > _EPS:
         return np.inf
     wx, wy = e[0] - ox, e[1] - oy
     t = (wx * ey - wy * ex) / den
+    if not (t >= 0.0 and t <= length):
+        return np.inf
     u = (wx * dy - wy * dx) / den
-    if t >= 0.0 and u >= 0.0 and u <= 1.0 and t <= length:
+    if u >= 0.0 and u <= 1.0:
         return t
     return np.inf
 
@@ -204,18 +247,70 @@ def _walk(r, ray, length, grid, filt, stamp, mode, best, best_s, hits_t, hits_s,
     return best, best_s, nh
 
 
+@njit(cache=True, inline="always")
+def _bodies(r, ray, length, moving, bodies, filt, mode, best, best_s, hits_t, hits_s, nh):
+    """One ray against a few robot bodies, each behind its bounding circle (instead of the
+    robots' grid, ``_walk``): the same segment tests, filters and tie rule, so the same answers.
+    ``bodies`` is ``(circles (B, 3) x y radius, start (B+1,), items)``: body b's edges are
+    ``items[start[b]:start[b+1]]`` (indices into the moving edges). Modes as ``_walk``'s; each
+    edge belongs to one body, so no stamps are needed."""
+    ox, oy, dx, dy, z, slot, kind = ray
+    edges, base = moving[0], moving[1]
+    vis, sslot, zmin, zmax, anyz = filt
+    circles, start, items = bodies
+    az = anyz[kind]
+    for b in range(circles.shape[0]):
+        q0 = start[b]
+        if q0 == start[b + 1] or sslot[base + items[q0]] == slot:
+            continue  # no edges, or the ray's own robot
+        cx, cy, rad = circles[b, 0] - ox, circles[b, 1] - oy, circles[b, 2]
+        if not rad >= 0.0:
+            continue  # not placed yet
+        along = cx * dx + cy * dy
+        reach = length if mode != 0 else min(length, best)
+        if along + rad < 0.0 or along - rad > reach:
+            continue
+        px, py = cx - along * dx, cy - along * dy
+        if px * px + py * py > rad * rad:
+            continue
+        for q in range(q0, start[b + 1]):
+            e = items[q]
+            g = base + e
+            if not vis[kind, g]:
+                continue
+            if not az and not (zmin[g] <= z and zmax[g] >= z):
+                continue
+            t = _hit(ox, oy, dx, dy, length, edges[e])
+            if t == np.inf:
+                continue
+            if mode == 0:
+                if t < best or (t == best and g < best_s):
+                    best, best_s = t, g
+            else:
+                if mode == 2:
+                    hits_t[nh] = t
+                    hits_s[nh] = g
+                nh += 1
+    return best, best_s, nh
+
+
 @njit(cache=True, **NO_REFCOUNTS)
 def _first_hits(lo, hi, rays, scene, dist, seg, none_t, none_s):
     """The nearest hits of rays lo..hi-1 into ``dist`` (length on a miss), ``seg`` (-1)."""
-    static, moving, filt, stamp = scene
+    static, moving, filt, stamp, bodies = scene
+    few = bodies[0].shape[0] > 0
     for r in range(lo, hi):
         ray, length = _ray(r, rays), rays[3][r]
         best, best_s, _ = _walk(r, ray, length, static, filt, stamp, 0, np.inf, -1, none_t,
                                 none_s, 0)  # fmt: skip
         # the moving outlines only matter up to the static hit: a farther one cannot win, and
         # one at the same distance loses the tie (its global index is larger)
-        best, best_s, _ = _walk(r, ray, min(length, best), moving, filt, stamp, 0, best, best_s,
-                                none_t, none_s, 0)  # fmt: skip
+        if few:
+            best, best_s, _ = _bodies(r, ray, min(length, best), moving, bodies, filt, 0, best,
+                                      best_s, none_t, none_s, 0)  # fmt: skip
+        else:
+            best, best_s, _ = _walk(r, ray, min(length, best), moving, filt, stamp, 0, best,
+                                    best_s, none_t, none_s, 0)  # fmt: skip
         dist[r], seg[r] = (best, best_s) if best_s >= 0 else (length, -1)
 
 
@@ -239,12 +334,16 @@ def cast_first_parallel(rays, scene, blocks):
     dist, seg = np.empty(n), np.empty(n, dtype=np.int64)
     none_t, none_s = np.empty(0), np.empty(0, dtype=np.int64)
     ox, oy, ang, length, z, slot, kind = rays
-    (s_e, s_b, s_box, s_start, s_items), (m_e, m_b, m_box, m_start, m_items), filt, stamp = scene
+    static_g, moving_g, filt, stamp, bod = scene
+    s_e, s_b, s_box, s_start, s_items = static_g
+    m_e, m_b, m_box, m_start, m_items = moving_g
     vis, sslot, zmin, zmax, anyz = filt
+    circles, b_start, b_items = bod
     for b in prange(blocks):
         static = (s_e, s_b, s_box, s_start, s_items)
         moving = (m_e, m_b, m_box, m_start, m_items)
-        scene_b = (static, moving, (vis, sslot, zmin, zmax, anyz), stamp)
+        scene_b = (static, moving, (vis, sslot, zmin, zmax, anyz), stamp,
+                   (circles, b_start, b_items))  # fmt: skip
         rays_b = (ox, oy, ang, length, z, slot, kind)
         lo, hi = b * n // blocks, (b + 1) * n // blocks
         _first_hits(lo, hi, rays_b, scene_b, dist, seg, none_t, none_s)
@@ -255,15 +354,20 @@ def cast_first_parallel(rays, scene, blocks):
 def _every_hit(rays, scene, mode, off, hits_t, hits_s):
     """Every hit of every ray, each segment once: mode 1 counts ray r's into ``off[r + 1]``,
     mode 2 lists them in ``hits_t``/``hits_s`` from ``off[r]`` on (each pass its own stamps)."""
-    static, moving, filt, stamp = scene
+    static, moving, filt, stamp, bodies = scene
+    few = bodies[0].shape[0] > 0
     n = off.shape[0] - 1
     for r in range(n):
         ray, length = _ray(r, rays), rays[3][r]
         tag, nh = (r, 0) if mode == 1 else (n + r, off[r])
         _, _, nh = _walk(tag, ray, length, static, filt, stamp, mode, np.inf, -1, hits_t, hits_s,
                          nh)  # fmt: skip
-        _, _, nh = _walk(tag, ray, length, moving, filt, stamp, mode, np.inf, -1, hits_t, hits_s,
-                         nh)  # fmt: skip
+        if few:
+            _, _, nh = _bodies(tag, ray, length, moving, bodies, filt, mode, np.inf, -1, hits_t,
+                               hits_s, nh)  # fmt: skip
+        else:
+            _, _, nh = _walk(tag, ray, length, moving, filt, stamp, mode, np.inf, -1, hits_t,
+                             hits_s, nh)  # fmt: skip
         if mode == 1:
             off[r + 1] = nh
 

@@ -36,31 +36,77 @@ REDUCTIONS = ("nearest", "mean", "first")
 MAX_SAMPLES = 100_000
 
 
+#: numpy's pairwise summation adds a row of up to this many values in one unrolled block;
+#: the compiled mean repeats that order exactly up to it (a longer "mean" sensor: numpy's)
+PAIRWISE_BLOCK = 128
+
+
 @njit(cache=True)
-def _nearest_samples(d, seg, ret, simple):  # pragma: no cover - compiled
-    """The noiseless, table-free reduction in one compiled call (a sonar ring's common case):
-    each ray's intensity (its segment's ``ranger_return``, 0 on a miss), then per sensor the
-    sample numpy's ``argmin`` would pick (the first least range; the first NaN if any).
-    Returns (ray values, ray intensities, sensor values, sensor intensities)."""
-    n = d.shape[0]
-    v = d.copy()
+def _reduce_samples(v, seg, ret, pad, counts, reduce, is_lookup, single):  # pragma: no cover
+    """Every sensor's reading from its samples in one compiled call, bit for bit what the
+    numpy reduction (:meth:`RangerArray.reduce_numpy`) gives: each ray's intensity (its
+    segment's ``ranger_return``, 0 on a miss); per sensor ``nearest`` (numpy's ``argmin``: the
+    first least range, or the first largest raw value of a lookup table; the first NaN if any),
+    ``mean`` (NaN as 0, summed in numpy's pairwise order: at most ``PAIRWISE_BLOCK`` samples)
+    or ``first``; with one sample per sensor (``single``), the sample.
+    Returns (ray intensities, sensor values, sensor intensities)."""
+    n = v.shape[0]
     inten = np.empty(n)
     for r in range(n):
         inten[r] = ret[seg[r]] if seg[r] >= 0 else 0.0
-    k_n, c_n = simple.shape
+    k_n = pad.shape[0]
     values = np.empty(k_n)
     intensity = np.empty(k_n)
+    bufs = (np.empty(pad.shape[1]), np.empty(pad.shape[1]))
+    sums = np.empty(2)
     for k in range(k_n):
-        best = simple[k, 0]
-        for c in range(1, c_n):
-            if math.isnan(v[best]):
-                break
-            q = simple[k, c]
-            if math.isnan(v[q]) or v[q] < v[best]:
-                best = q
-        values[k] = v[best]
-        intensity[k] = inten[best]
-    return v, inten, values, intensity
+        c = counts[k]
+        if single or reduce[k] == 2:  # first
+            values[k] = v[pad[k, 0]]
+            intensity[k] = inten[pad[k, 0]]
+        elif reduce[k] == 0:  # nearest
+            sign = -1.0 if is_lookup[k] else 1.0
+            best = pad[k, 0]
+            for j in range(1, c):
+                if math.isnan(v[best]):
+                    break
+                q = pad[k, j]
+                if math.isnan(v[q]) or sign * v[q] < sign * v[best]:
+                    best = q
+            values[k] = v[best]
+            intensity[k] = inten[best]
+        else:  # mean: numpy's nansum / count, and sum / count
+            for j in range(c):
+                x = v[pad[k, j]]
+                bufs[0][j] = 0.0 if math.isnan(x) else x
+                bufs[1][j] = inten[pad[k, j]]
+            for w in range(2):
+                a = bufs[w]
+                if c < 8:
+                    res = 0.0
+                    for i in range(c):
+                        res += a[i]
+                else:  # eight running sums, paired, then the rest (numpy's pairwise_sum)
+                    r0, r1, r2, r3, r4, r5, r6, r7 = a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7]
+                    i = 8
+                    while i < c - c % 8:
+                        r0 += a[i]
+                        r1 += a[i + 1]
+                        r2 += a[i + 2]
+                        r3 += a[i + 3]
+                        r4 += a[i + 4]
+                        r5 += a[i + 5]
+                        r6 += a[i + 6]
+                        r7 += a[i + 7]
+                        i += 8
+                    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+                    while i < c:
+                        res += a[i]
+                        i += 1
+                sums[w] = res
+            values[k] = sums[0] / c
+            intensity[k] = sums[1] / c
+    return inten, values, intensity
 
 
 @dataclass
@@ -137,6 +183,7 @@ class RangerReading:
     intensities: np.ndarray
 
 
+#: the reductions' codes (``_reduce_samples`` spells them 0, 1, 2)
 _NEAREST, _MEAN, _FIRST = (REDUCTIONS.index(r) for r in REDUCTIONS)
 
 
@@ -219,6 +266,8 @@ class RangerArray(FirstHitArray):
         self.groups = [
             (idx, pad[idx, :c]) for c in np.unique(counts) for idx in [np.flatnonzero(counts == c)]
         ]
+        #: the compiled reduction repeats numpy's pairwise mean up to PAIRWISE_BLOCK samples
+        self.compiled_reduce = not np.any((self.reduce == _MEAN) & (counts > PAIRWISE_BLOCK))
         self.ray_values = np.zeros(len(local))
         self.ray_intensity = np.zeros(len(local))
         self.values = np.zeros(n_s)
@@ -243,13 +292,8 @@ class RangerArray(FirstHitArray):
         """Hits of this array's rays -> noisy ranges or raw values, reduced per sensor."""
         self.last_rays = (ox, oy, ang, hits.dist)  # kept for drawing
         d = hits.dist
-        if self.simple is not None and not self.noisy and not self.tables:
-            self.ray_values, self.ray_intensity, self.values, self.intensity = _nearest_samples(
-                d, hits.seg, caster.current.ranger_return, self.simple
-            )
-            return
-        hit = hits.seg >= 0
         if self.noisy:
+            hit = hits.seg >= 0
             u = rng.uniform(-1.0, 1.0, len(d))
             g = rng.standard_normal(len(d))
             noisy = d + d * self.range_prop * u + g * self.range_const
@@ -260,17 +304,30 @@ class RangerArray(FirstHitArray):
             val = np.interp(dd, table[:, 0], table[:, 1])
             rel = np.interp(dd, table[:, 0], table[:, 2])
             v[rows] = np.maximum(val + rng.standard_normal(len(rows)) * rel * val, 0.0)
-        inten = np.where(hit, caster.current.ranger_return[np.maximum(hits.seg, 0)], 0.0)
-        self.ray_values, self.ray_intensity = v, inten
-        # reduce samples per sensor
+        self.ray_values = v
+        if self.compiled_reduce:
+            self.ray_intensity, self.values, self.intensity = _reduce_samples(
+                v, hits.seg, caster.current.ranger_return, self.pad, self.counts, self.reduce,
+                self.is_lookup, self.single is not None,
+            )  # fmt: skip
+        else:
+            self.ray_intensity, self.values, self.intensity = self.reduce_numpy(
+                v, hits.seg, caster.current.ranger_return
+            )
+
+    def reduce_numpy(
+        self, v: np.ndarray, seg: np.ndarray, ret: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The reduction in numpy: (ray intensities, sensor values, sensor intensities). The
+        reference the compiled one (``_reduce_samples``) is tested against, and the path of a
+        "mean" sensor with more than ``PAIRWISE_BLOCK`` samples."""
+        inten = np.where(seg >= 0, ret[np.maximum(seg, 0)], 0.0)
         if self.single is not None:  # one sample per sensor: every reduction is the sample
-            self.values, self.intensity = v[self.single], inten[self.single]
-            return
+            return inten, v[self.single], inten[self.single]
         if self.simple is not None:  # every sensor: same samples, no table, nearest
             j = np.argmin(v[self.simple], axis=1)
             pick = self.simple[np.arange(len(j)), j]
-            self.values, self.intensity = v[pick], inten[pick]
-            return
+            return inten, v[pick], inten[pick]
         values, intensity = np.empty(len(self.pad)), np.empty(len(self.pad))
         for idx, pad in self.groups:
             pv, pi = v[pad], inten[pad]
@@ -283,7 +340,7 @@ class RangerArray(FirstHitArray):
             red = self.reduce[idx]
             values[idx] = np.select([red == _NEAREST, red == _MEAN], [near_v, mean_v], pv[:, 0])
             intensity[idx] = np.select([red == _NEAREST, red == _MEAN], [near_i, mean_i], pi[:, 0])
-        self.values, self.intensity = values, intensity
+        return inten, values, intensity
 
     def reading(self, k: int) -> RangerReading:
         """Ranger ``k``'s current data (copies, safe to keep)."""
