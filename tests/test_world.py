@@ -288,15 +288,37 @@ def test_unknown_robot_is_a_clear_error(write_world):
     assert r.stderr.strip() == 'zenstage: unknown robot "nobody" (known: r0)'
 
 
-def test_one_robots_static_clearance_equals_the_array_path():
-    # physics._static_clearance takes a scalar path for one robot: the same cells, the same
-    # values, inf outside the grid
+@pytest.mark.parametrize("n", [1, 2, 30, 300])
+def test_the_compiled_broad_phase_finds_what_brute_force_finds(n):
+    """``broadphase.near_robots``: a robot is near when the static grid's clearance under it is
+    within its reach, or another robot's reach overlaps its own; brute force over every pair
+    and every cell agrees, robots off the grid and crowds included."""
+    from zenstage.server.sim import broadphase
+
     w = world_mod.load(ROOT / "worlds" / "s1.world", 0)
     ph = w.physics
-    rng = np.random.default_rng(4)
+    grid, gx0, gy0, cell = ph._grid_args
+    rng = np.random.default_rng(n)
     x0, y0, x1, y1 = w.bounds()
-    pts = np.column_stack([rng.uniform(x0 - 2, x1 + 2, 500), rng.uniform(y0 - 2, y1 + 2, 500)])
-    many = ph._static_clearance(pts)
-    one = np.array([ph._static_clearance(p[None, :])[0] for p in pts])
-    assert np.array_equal(many, one)
-    assert np.isinf(one).any() and np.isfinite(one).any()
+    seen = np.zeros(2, dtype=int)  # robots found near, and not near
+    for _ in range(20):
+        old = np.column_stack([rng.uniform(x0 - 2, x1 + 2, n), rng.uniform(y0 - 2, y1 + 2, n),
+                               rng.uniform(-3, 3, n)])  # fmt: skip
+        new = old + rng.normal(0.0, 0.05, old.shape)
+        radius = rng.uniform(0.05, 0.4, n)
+        active = rng.random(n) < 0.8
+        near, step, cand = broadphase.near_robots(old, new, radius, active, grid, gx0, gy0, cell)
+        want_step = np.hypot(new[:, 0] - old[:, 0], new[:, 1] - old[:, 1])
+        reach = radius + want_step
+        ij = np.floor((old[:, :2] - (gx0, gy0)) / cell).astype(np.int64)
+        inside = (ij >= 0).all(axis=1) & (ij[:, 0] < grid.shape[1]) & (ij[:, 1] < grid.shape[0])
+        clear = np.full(n, np.inf)
+        clear[inside] = grid[ij[inside, 1], ij[inside, 0]]
+        want = clear <= reach
+        d = np.hypot(*(old[:, None, :2] - old[None, :, :2]).transpose(2, 0, 1))
+        touch = (d <= reach[:, None] + reach[None, :]) & ~np.eye(n, dtype=bool)
+        want |= touch.any(axis=1)
+        assert np.array_equal(near, want) and np.array_equal(step, want_step)
+        assert cand == int(np.sum(want & active))
+        seen += (int(want.sum()), int((~want).sum()))
+    assert seen.all()

@@ -3,9 +3,9 @@
 Stage refuses a move that would make a model's blocks overlap an obstacle (``TestCollision``):
 the pose stays and the model stalls. zenstage does the same with pymunk shapes: static obstacles
 are segments (the same edges the ray caster uses), robot bodies are convex polygons on kinematic
-bodies. Two numpy broad phases keep the cost flat for large swarms: a distance grid around the
-static geometry and, between robots, every pair's distance (a k-d tree over their positions
-for large swarms); only robots near something reach pymunk.
+bodies. A compiled broad phase (``broadphase.py``) keeps the cost flat for large swarms: a
+distance grid around the static geometry and a grid over the robots; only robots near
+something reach pymunk.
 A long move is tested at intermediate poses, so no robot tunnels through a thin wall.
 """
 
@@ -18,7 +18,7 @@ import cv2
 import numpy as np
 import pymunk
 
-from . import geometry
+from . import broadphase, geometry
 
 #: Largest fraction of a robot's smallest extent it may move between two collision tests.
 #: Chosen: half its width guarantees that a zero-thickness wall crosses the body at some test.
@@ -26,10 +26,6 @@ SUBSTEP_FRACTION = 0.5
 #: Cells of the static distance grid are at least this big (m); chosen for memory (<= 16 MB).
 MIN_GRID_CELL = 0.02
 MAX_GRID_CELLS = 2000
-#: Chosen: with more robots than this, the robot broad phase is a k-d tree (scipy, imported only
-#: then: it costs a fifth of a second at start-up); up to it, every pair's distance is cheaper
-#: (2026-12-22: 7 us against 15 us for 2 robots, 39 against 41 us for 64, 83 against 49 for 100).
-KDTREE_MIN_ROBOTS = 65
 
 
 @dataclass
@@ -109,9 +105,13 @@ class Physics:
         #: the step benchmark compares against).
         self.broadphase = True
         self._placed = np.full((len(movers), 3), np.nan)  # last pose given to each body
-        n = len(movers)
-        self._all_pairs = np.column_stack(np.triu_indices(n if n < KDTREE_MIN_ROBOTS else 0, 1))
         self._build_grid(resolution)
+        #: the static grid as the compiled broad phase takes it (``broadphase.near_robots``)
+        self._grid_args = (
+            (np.zeros((0, 0), dtype=np.float32), 0.0, 0.0, 1.0)
+            if self.grid is None
+            else (self.grid, *map(float, self.grid_origin), float(self.grid_cell))
+        )
 
     def _register(self, s: pymunk.Shape, owner: int, z0: float, z1: float, model: int) -> None:
         if owner < 0:
@@ -152,25 +152,6 @@ class Physics:
         self.grid_origin = (x0, y0)
         self.grid_cell = cell
 
-    def _clearance_at(self, x: float, y: float) -> float:
-        """One point's lower bound on its distance to any static edge (scalar arithmetic)."""
-        if self.grid is None:
-            return math.inf
-        i = math.floor((x - self.grid_origin[0]) / self.grid_cell)
-        j = math.floor((y - self.grid_origin[1]) / self.grid_cell)
-        h, w = self.grid.shape
-        return float(self.grid[j, i]) if 0 <= i < w and 0 <= j < h else math.inf
-
-    def _static_clearance(self, xy: np.ndarray) -> np.ndarray:
-        if self.grid is None:
-            return np.full(len(xy), np.inf)
-        ij = np.floor((xy - self.grid_origin) / self.grid_cell).astype(np.int64)
-        h, w = self.grid.shape
-        inside = (ij[:, 0] >= 0) & (ij[:, 0] < w) & (ij[:, 1] >= 0) & (ij[:, 1] < h)
-        out = np.full(len(xy), np.inf)
-        out[inside] = self.grid[ij[inside, 1], ij[inside, 0]]
-        return out
-
     # -- narrow phase -----------------------------------------------------------------------
     def place(self, slot: int, x: float, y: float, a: float) -> None:
         _cp = self._cp
@@ -201,24 +182,20 @@ class Physics:
     def move(self, old: np.ndarray, new: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Accept or refuse each robot's move; returns (poses, stalled)."""
         n = len(old)
-        if n == 1 and self.broadphase:
-            return self._move_one(old, new)
-        out = new.copy()
-        stalled = np.zeros(n, dtype=bool)
         if n == 0:
-            return out, stalled
-        step = np.hypot(new[:, 0] - old[:, 0], new[:, 1] - old[:, 1])
-        reach = self.radius + step
-        near = self._static_clearance(old[:, :2]) <= reach
+            return new.copy(), np.zeros(0, dtype=bool)
+        old = np.ascontiguousarray(old, dtype=float)
+        near, step, candidates = broadphase.near_robots(
+            old, np.ascontiguousarray(new, dtype=float), self.radius, self.active,
+            *self._grid_args,
+        )  # fmt: skip
         if not self.broadphase:
             near[:] = True
-        else:  # n > 1 here: one robot with the broad phase on went to _move_one
-            pairs = self._pairs(old[:, :2], 2.0 * float(reach.max()))
-            if len(pairs):
-                d = np.hypot(*(old[pairs[:, 0], :2] - old[pairs[:, 1], :2]).T)
-                close = d <= reach[pairs[:, 0]] + reach[pairs[:, 1]]
-                near[pairs[close].ravel()] = True
-        cand = np.nonzero(near & self.active)[0]
+        elif candidates == 0:  # nothing near anything: every move stands
+            return new.copy(), np.zeros(n, dtype=bool)
+        out = new.copy()
+        stalled = np.zeros(n, dtype=bool)
+        cand = np.flatnonzero(near & self.active)
         if cand.size == 0:
             return out, stalled
         cset = set(cand.tolist())
@@ -238,15 +215,6 @@ class Physics:
         self._placed[cand] = out[cand]
         return out, stalled
 
-    def _pairs(self, xy: np.ndarray, r: float) -> np.ndarray:
-        """(P, 2) robot pairs that may lie within ``r`` of each other: every pair for a few
-        robots (the caller tests their distance), a k-d tree's answer for many."""
-        if len(xy) < KDTREE_MIN_ROBOTS:
-            return self._all_pairs
-        from scipy.spatial import cKDTree
-
-        return cKDTree(xy).query_pairs(r=r, output_type="ndarray")
-
     def _blocked(self, i: int, o: list, nw: list, nsub: int, near: set[int]) -> bool:
         """Robot ``i`` moved from pose ``o`` to ``nw`` in ``nsub`` tests: does it overlap?
         (Its body is left at the last pose tested.)"""
@@ -261,22 +229,6 @@ class Physics:
             if self._overlaps(i, near) is not None:
                 return True
         return False
-
-    def _move_one(self, old: np.ndarray, new: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`move` for one robot, in scalars: the same tests, a tenth of the array calls."""
-        o, nw = old.tolist()[0], new.tolist()[0]
-        step = float(np.hypot(nw[0] - o[0], nw[1] - o[1]))
-        if not self.active[0] or self._clearance_at(o[0], o[1]) > float(self.radius[0]) + step:
-            return new.copy(), np.zeros(1, dtype=bool)  # far from everything
-        if self._placed[0].tolist() != o:
-            self.place(0, *o)
-        nsub = max(1, math.ceil(step / (SUBSTEP_FRACTION * float(self.min_extent[0]))))
-        hit = self._blocked(0, o, nw, nsub, {0})
-        if hit:
-            self.place(0, *o)
-        out = (old if hit else new).copy()
-        self._placed[0] = out[0]
-        return out, np.array([hit])
 
 
 def chipmunk(space: pymunk.Space, bodies: list[pymunk.Body]) -> tuple:
