@@ -87,12 +87,14 @@ def _kernels() -> ModuleType:
     return kernels
 
 
-def _grid(edges: np.ndarray, base: int, cell: float) -> tuple:
-    """The kernels' grid tuple (``kernels.py``) of ``edges``, whose first is segment ``base``."""
+def _grid(edges: np.ndarray, eslot: np.ndarray, base: int, cell: float) -> tuple:
+    """The kernels' grid tuple (``kernels.py``) of ``edges`` (carried by robots ``eslot``, -1
+    static), whose first is segment ``base``."""
     box = _box(edges, cell)
     k = _kernels()
     start, items = k.bin_segments(edges, box[0], box[1], box[2], int(box[3]), int(box[4]))
-    return (edges, base, box, start, items)
+    islot, skip = k.slot_runs(start, items, np.ascontiguousarray(eslot, dtype=np.int64))
+    return (edges, base, box, start, items, islot, skip)
 
 
 class CompiledCaster:
@@ -133,6 +135,8 @@ class CompiledCaster:
             np.zeros(5),
             np.zeros(1, np.int64),
             np.zeros(0, np.int64),
+            np.zeros(0, np.int64),
+            np.zeros(0, np.int64),
         )
         self._scene: tuple = ()
         self._rgb = color_bytes(cur)
@@ -162,7 +166,9 @@ class CompiledCaster:
         """The kernels, and the static grid binned (once: the first cast or placement)."""
         if self._k is None:
             self._k = _kernels()
-            self._static = _grid(np.ascontiguousarray(self.static.edges), 0, self.cell)
+            self._static = _grid(
+                np.ascontiguousarray(self.static.edges), self.static.slot, 0, self.cell
+            )
             self._scene = (self._static, self._moving, self._filter, self._stamp, self._bodies)
         return self._k
 
@@ -179,13 +185,13 @@ class CompiledCaster:
             if not self._m_view:
                 self.current.edges[self._m_base :] = self._m_edges
             return
-        box, start, items = k.place_and_bin(
+        box, start, items, islot, skip = k.place_and_bin(
             self._tmpl, self._tslot, np.ascontiguousarray(poses, dtype=float), self._m_edges,
             SEGMENTS_PER_CELL, CELL_MIN, CELL_MAX, MAX_CELLS,
         )  # fmt: skip
         if not self._m_view:
             self.current.edges[self._m_base :] = self._m_edges
-        self._moving = (self._m_edges, self._m_base, box, start, items)
+        self._moving = (self._m_edges, self._m_base, box, start, items, islot, skip)
         self._scene = (self._static, self._moving, self._filter, self._stamp, self._bodies)
 
     @staticmethod

@@ -10,8 +10,10 @@ more a call):
 
 - ``rays``: ``(ox, oy, angle, length, z, slot, kind)``, arrays of one length;
 - ``scene``: ``(static grid, moving grid, filter, stamp, bodies)``, where a grid is ``(edges
-  (S, 4), base, box (x0, y0, cell, nx, ny), start (nx*ny+1,), items)`` (segments binned in
-  cells, CSR; ``base`` the global index of ``edges[0]``), the filter is ``(visible (kinds, S),
+  (S, 4), base, box (x0, y0, cell, nx, ny), start (nx*ny+1,), items, islot, skip)`` (segments
+  binned in cells, CSR; ``base`` the global index of ``edges[0]``; ``slot_runs``: a ray
+  starts inside its own robot, whose edges (76 for Stage's fancy Pioneer) fill the cells it
+  starts in, and skips them in one step), the filter is ``(visible (kinds, S),
   slot, zmin, zmax, any_height (kinds,))`` by global index, ``stamp`` (S,) marks the segments a
   ray has tested, and ``bodies`` (``_bodies``) holds a few robots' bounding circles: with any,
   rays test the robots behind their circles and the moving grid is not binned.
@@ -74,6 +76,25 @@ def bin_segments(edges, x0, y0, cell, nx, ny):
 
 
 @njit(cache=True)
+def slot_runs(start, items, eslot):
+    """For a binned grid: each item's robot slot, and where its run ends (the first later
+    item of its cell with another slot), so that a ray skips its own robot's edges in a cell
+    in one step: (islot, skip)."""
+    m = items.shape[0]
+    islot = np.empty(m, dtype=np.int64)
+    skip = np.empty(m, dtype=np.int64)
+    for k in range(start.shape[0] - 1):
+        end = start[k + 1]
+        for q in range(end - 1, start[k] - 1, -1):
+            islot[q] = eslot[items[q]]
+            if q + 1 < end and islot[q + 1] == islot[q]:
+                skip[q] = skip[q + 1]
+            else:
+                skip[q] = q + 1
+    return islot, skip
+
+
+@njit(cache=True)
 def place_edges(templates, tslot, poses, out):
     """Robot edge templates (their robots' frames) -> world coordinates, into ``out``."""
     for e in range(templates.shape[0]):
@@ -112,7 +133,8 @@ def place_and_bin(templates, tslot, poses, out, per_cell, cell_min, cell_max, ma
         ny = max(1, int(math.ceil((ey - by) / cell)))
     box = np.array([bx, by, cell, float(nx), float(ny)])
     start, items = bin_segments(out, bx, by, cell, nx, ny)
-    return box, start, items
+    islot, skip = slot_runs(start, items, tslot)
+    return box, start, items, islot, skip
 
 
 @njit(cache=True)
@@ -191,7 +213,7 @@ def _walk(r, ray, length, grid, filt, stamp, mode, best, best_s, hits_t, hits_s,
     Each segment is tested once per ray (``stamp``). Returns (best, best_s, nh).
     """
     ox, oy, dx, dy, z, slot, kind = ray
-    edges, base, box, start, items = grid
+    edges, base, box, start, items, islot, skip = grid
     vis, sslot, zmin, zmax, anyz = filt
     x0, y0, cell, nx, ny = box[0], box[1], box[2], int(box[3]), int(box[4])
     if nx == 0:
@@ -207,20 +229,24 @@ def _walk(r, ray, length, grid, filt, stamp, mode, best, best_s, hits_t, hits_s,
     az = anyz[kind]
     while True:
         k = j * nx + i
-        for q in range(start[k], start[k + 1]):
+        q, end = start[k], start[k + 1]
+        while q < end:
+            if slot >= 0 and islot[q] == slot:  # the ray's own robot: past its edges here
+                q = skip[q]
+                continue
             g = base + items[q]
+            q += 1
             if mode != 0:  # counting or listing: each segment once (the nearest needs no stamp)
                 if stamp[g] == r:
                     continue
                 stamp[g] = r
-            # what the ray may see: its kind's segments, not its own robot's, at its height
+            # what the ray may see: its kind's segments (not its own robot's: skipped above),
+            # at its height
             if not vis[kind, g]:
-                continue
-            if sslot[g] >= 0 and sslot[g] == slot:
                 continue
             if not az and not (zmin[g] <= z and zmax[g] >= z):
                 continue
-            t = _hit(ox, oy, dx, dy, length, edges[items[q]])
+            t = _hit(ox, oy, dx, dy, length, edges[g - base])
             if t == np.inf:
                 continue
             if mode == 0:
@@ -301,16 +327,16 @@ def _first_hits(lo, hi, rays, scene, dist, seg, none_t, none_s):
     few = bodies[0].shape[0] > 0
     for r in range(lo, hi):
         ray, length = _ray(r, rays), rays[3][r]
-        best, best_s, _ = _walk(r, ray, length, static, filt, stamp, 0, np.inf, -1, none_t,
-                                none_s, 0)  # fmt: skip
-        # the moving outlines only matter up to the static hit: a farther one cannot win, and
-        # one at the same distance loses the tie (its global index is larger)
+        # the robots first: among many, a ray meets one soon, and the static walk then stops
+        # there (a static segment at the same distance still wins the tie: lower index)
         if few:
-            best, best_s, _ = _bodies(r, ray, min(length, best), moving, bodies, filt, 0, best,
-                                      best_s, none_t, none_s, 0)  # fmt: skip
+            best, best_s, _ = _bodies(r, ray, length, moving, bodies, filt, 0, np.inf, -1,
+                                      none_t, none_s, 0)  # fmt: skip
         else:
-            best, best_s, _ = _walk(r, ray, min(length, best), moving, filt, stamp, 0, best,
-                                    best_s, none_t, none_s, 0)  # fmt: skip
+            best, best_s, _ = _walk(r, ray, length, moving, filt, stamp, 0, np.inf, -1, none_t,
+                                    none_s, 0)  # fmt: skip
+        best, best_s, _ = _walk(r, ray, min(length, best), static, filt, stamp, 0, best, best_s,
+                                none_t, none_s, 0)  # fmt: skip
         dist[r], seg[r] = (best, best_s) if best_s >= 0 else (length, -1)
 
 
@@ -335,13 +361,13 @@ def cast_first_parallel(rays, scene, blocks):
     none_t, none_s = np.empty(0), np.empty(0, dtype=np.int64)
     ox, oy, ang, length, z, slot, kind = rays
     static_g, moving_g, filt, stamp, bod = scene
-    s_e, s_b, s_box, s_start, s_items = static_g
-    m_e, m_b, m_box, m_start, m_items = moving_g
+    s_e, s_b, s_box, s_start, s_items, s_slot, s_skip = static_g
+    m_e, m_b, m_box, m_start, m_items, m_slot, m_skip = moving_g
     vis, sslot, zmin, zmax, anyz = filt
     circles, b_start, b_items = bod
     for b in prange(blocks):
-        static = (s_e, s_b, s_box, s_start, s_items)
-        moving = (m_e, m_b, m_box, m_start, m_items)
+        static = (s_e, s_b, s_box, s_start, s_items, s_slot, s_skip)
+        moving = (m_e, m_b, m_box, m_start, m_items, m_slot, m_skip)
         scene_b = (static, moving, (vis, sslot, zmin, zmax, anyz), stamp,
                    (circles, b_start, b_items))  # fmt: skip
         rays_b = (ox, oy, ang, length, z, slot, kind)
