@@ -97,3 +97,18 @@ def test_numbers_as_names_and_random_colours() -> None:
     assert len(set(colours)) == len(colours)  # one colour per model ...
     again = world.load(str(CONSTRUCTS), 5)
     assert [m.color for m in again.models] == colours  # ... the same at every load and seed
+
+
+@pytest.mark.slow
+def test_stages_three_benchmark_worlds_load_and_run(tmp_path) -> None:
+    """``zenstage bench stage``'s worlds, unpacked from the anchor's Stage tarball: simple
+    (2 Pioneers with sonar and laser), cave (100 fancy Pioneers) and hospital (1,000 IR
+    robots) load and step with every robot moving and every ranger cast."""
+    from zenstage.tools.bench import stage
+
+    root = stage.unpack(str(tmp_path))
+    want = {"simple": (2, 392), "cave": (100, 19_600), "hospital": (1000, 12_000)}
+    for name, rel in stage.STAGE_WORLDS.items():
+        c = stage._case(root / rel, 2)
+        assert (c["robots"], c["rays_per_step"]) == want[name], name
+        assert c["x_real_time"] > 0 and c["baseline_1_thread_x_real_time"] > 0

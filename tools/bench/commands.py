@@ -1,11 +1,11 @@
 """``zenstage bench ...``: figures and ratios against a baseline measured in the same run.
 
 Absolute times drift on shared machines; ratios measured side by side hold. The benchmarks are
-this folder's modules (``sim.py``: the simulation step and the sensors; ``loop.py``: lockstep
-over Zenoh, the soak, the view, the Gym env; ``runs.py``: the evolution and the experiment;
-``stl.py``: the STL controller's CPU time; ``startup.py``: a fresh command's start-up); this
-module is the command's option, their table and their printers, and imports each only when it
-runs.
+this folder's modules (``sim.py``: the simulation step and the sensors; ``stage.py``: Stage's
+own three worlds; ``loop.py``: lockstep over Zenoh, the soak, the view, the Gym env;
+``runs.py``: the evolution and the experiment; ``stl.py``: the STL controller's CPU time;
+``startup.py``: a fresh command's start-up); this module is the command's option, their table
+and their printers, and imports each only when it runs.
 """
 
 from __future__ import annotations
@@ -112,6 +112,22 @@ def _print_startup(res: dict) -> None:
         print(f"target: Stage's simple.world <= {t['sim_stage_simple_wall_s_max']} s: {met}")
 
 
+def _run_stage(steps: int) -> dict:
+    from .stage import bench_stage
+
+    return bench_stage(steps)
+
+
+def _print_stage(res: dict) -> None:
+    for name, c in res["cases"].items():
+        print(
+            f"{name:9s} {c['robots']:5d} robots, {c['rays_per_step']:6d} rays: "
+            f"{c['x_real_time']:8.1f} x real time on {c['threads']} threads, "
+            f"{c['baseline_1_thread_x_real_time']:8.1f} x on 1 -> {c['speedup_vs_baseline']}x"
+        )
+    print(f"beside Stage itself: {res['side_by_side']}")
+
+
 def _run_sensors(steps: int) -> dict:
     from .sim import bench_sensors
 
@@ -123,6 +139,7 @@ BENCHMARKS = {
     "step": (_run_step, _print_step),
     "sensors": (_run_sensors, _print_sensors),
     "startup": (_run_startup, _print_startup),
+    "stage": (_run_stage, _print_stage),
     "loop": (_run_loop, _print_fields),
     "soak": (_run_soak, _print_fields),
     "view": (_run_view, _print_fields),
