@@ -43,10 +43,10 @@ def _one_robot(cp_off: bool) -> physics.Physics:
     wall = physics.StaticPart(0, np.array([[1.0, -1.0, 1.0, 1.0]]), 0.0, 1.0)
     square = np.array([[-0.1, -0.1], [0.1, -0.1], [0.1, 0.1], [-0.1, 0.1]])
     body = physics.MoverPart(1, [square], np.zeros((0, 4)), 0.0, 1.0)
-    p = physics.Physics([wall], [[body]], [True], np.array([0.2]), 0.02)
+    p = physics.Physics([wall], [[body]], [True], np.array([0.2]), 0.02, narrow="pymunk")
     p.attach()
     if cp_off:
-        p._cp = None  # pymunk's public setters
+        p.oracle()._cp = None  # pymunk's public setters
     return p
 
 
@@ -59,12 +59,12 @@ def test_pymunk_lets_us_at_chipmunk_and_it_places_bodies_as_the_setters_do():
     for name in ("cpBodySetPosition", "cpBodySetAngle", "cpSpaceReindexShapesForBody"):
         assert callable(getattr(lib, name)), name
     fast, public = _one_robot(False), _one_robot(True)
-    assert fast._cp is lib
+    assert fast.oracle()._cp is lib
     for p in (fast, public):
         p.place(0, 0.3, -0.2, 0.7)
-    b0, b1 = fast.bodies[0], public.bodies[0]
+    (o0, b0), (o1, b1) = [(p.oracle(), p.oracle().bodies[0]) for p in (fast, public)]
     assert (tuple(b0.position), b0.angle) == (tuple(b1.position), b1.angle) == ((0.3, -0.2), 0.7)
-    assert [s.bb for s in fast.shapes[0]] == [s.bb for s in public.shapes[0]]  # reindexed
+    assert [s.bb for s in o0.shapes[0]] == [s.bb for s in o1.shapes[0]]  # reindexed
     # a robot driven into the wall stalls on either path, at the same pose
     old = np.array([[0.5, 0.0, 0.0]])
     for new in ([[0.85, 0.0, 0.0]], [[0.95, 0.0, 0.0]]):

@@ -1,22 +1,23 @@
-"""Contacts: pymunk holds every obstacle's geometry and tells whether a proposed move overlaps.
+"""Contacts: whether a proposed move makes a robot's body overlap an obstacle or a robot.
 
 Stage refuses a move that would make a model's blocks overlap an obstacle (``TestCollision``):
-the pose stays and the model stalls. zenstage does the same with pymunk shapes: static obstacles
-are segments (the same edges the ray caster uses), robot bodies are convex polygons on kinematic
-bodies. A compiled broad phase (``broadphase.py``) keeps the cost flat for large swarms: a
-distance grid around the static geometry and a grid over the robots; only robots near
-something reach pymunk.
-A long move is tested at intermediate poses, so no robot tunnels through a thin wall.
+the pose stays and the model stalls. zenstage does the same: static obstacles are segments (the
+same edges the ray caster uses), robot bodies convex polygons and segments. A compiled broad
+phase (``broadphase.py``) finds the robots near something (a distance grid around the static
+geometry, a grid over the robots); a compiled narrow phase (``contact.py``, separating axes)
+tests only those, at intermediate poses along a long move, so no robot tunnels through a thin
+wall. pymunk's ``shape_query`` was the narrow phase before and stays as its oracle
+(``narrow="pymunk"``, ``ZENSTAGE_PHYSICS=pymunk``; ``tests/test_contact.py`` compares them).
 """
 
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 
 import cv2
 import numpy as np
-import pymunk
 
 from . import broadphase, geometry
 
@@ -26,6 +27,11 @@ SUBSTEP_FRACTION = 0.5
 #: Cells of the static distance grid are at least this big (m); chosen for memory (<= 16 MB).
 MIN_GRID_CELL = 0.02
 MAX_GRID_CELLS = 2000
+#: The narrow phases: compiled separating axes (default) and pymunk (the oracle).
+NARROW_PHASES = ("compiled", "pymunk")
+#: Chosen: the static segments' grid for the narrow phase has cells this many times the
+#: largest robot radius wide (at least MIN_GRID_CELL), so a robot's box spans a few cells.
+CONTACT_CELL_RADII = 2.0
 
 
 @dataclass
@@ -59,52 +65,45 @@ class Physics:
         mover_active: list[bool],
         min_extent: np.ndarray,
         resolution: float,
+        narrow: str | None = None,
     ) -> None:
-        self.space = pymunk.Space()
-        self._z: dict[pymunk.Shape, tuple[float, float]] = {}
-        self._owner: dict[pymunk.Shape, int] = {}  # -1 static, else robot slot
-        self.hit_model: dict[pymunk.Shape, int] = {}
-        static_edges = []
-        for part in static_parts:
-            for x0, y0, x1, y1 in part.edges:
-                if x0 == x1 and y0 == y1:
-                    continue
-                s = pymunk.Segment(self.space.static_body, (x0, y0), (x1, y1), 0.0)
-                self._register(s, -1, part.zmin, part.zmax, part.model_index)
-            static_edges.append(part.edges)
-        self.static_edges = np.vstack(static_edges) if static_edges else np.zeros((0, 4))
-
-        self.bodies: list[pymunk.Body] = []
-        self.shapes: list[list[pymunk.Shape]] = []
+        self.narrow = narrow or os.environ.get("ZENSTAGE_PHYSICS", "compiled")
+        if self.narrow not in NARROW_PHASES:
+            raise ValueError(
+                f"narrow phase must be one of {', '.join(NARROW_PHASES)}, got {narrow!r}"
+            )
+        self.static_parts = static_parts
+        self.movers = movers
+        edges = [p.edges for p in static_parts]
+        self.static_edges = np.vstack(edges) if edges else np.zeros((0, 4))
         self.active = np.array(mover_active, dtype=bool)
+        # every robot piece as a convex vertex list in its robot's frame (a segment: 2)
+        verts, starts, zs, robot_starts = [], [0], [], [0]
         radius = np.zeros(len(movers))
         for slot, parts in enumerate(movers):
-            body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
-            self.space.add(body)
-            shapes = []
-            filt = pymunk.ShapeFilter(group=slot + 1)
             for part in parts:
-                for poly in part.polygons:
-                    for piece in geometry.convex_parts(poly):
-                        shapes.append(pymunk.Poly(body, [tuple(p) for p in piece]))
-                        self._register(shapes[-1], slot, part.zmin, part.zmax, part.model_index)
-                        radius[slot] = max(radius[slot], float(np.hypot(*piece.T).max()))
-                for x0, y0, x1, y1 in part.edges:
-                    shapes.append(pymunk.Segment(body, (x0, y0), (x1, y1), 0.0))
-                    self._register(shapes[-1], slot, part.zmin, part.zmax, part.model_index)
-                    radius[slot] = max(radius[slot], math.hypot(x0, y0), math.hypot(x1, y1))
-            for s in shapes:
-                s.filter = filt
-            self.bodies.append(body)
-            self.shapes.append(shapes)
+                pieces = [p for poly in part.polygons for p in geometry.convex_parts(poly)]
+                pieces += [np.array([[x0, y0], [x1, y1]]) for x0, y0, x1, y1 in part.edges]
+                for piece in pieces:
+                    verts.append(np.asarray(piece, dtype=float).reshape(-1, 2))
+                    starts.append(starts[-1] + len(verts[-1]))
+                    zs.append((part.zmin, part.zmax))
+                    radius[slot] = max(radius[slot], float(np.hypot(*verts[-1].T).max()))
+            robot_starts.append(len(zs))
         self.radius = radius
-        #: Chipmunk itself, when this pymunk lets us at it: :meth:`place` calls it directly
-        self._cp, self._space_ptr, self._body_ptrs = chipmunk(self.space, self.bodies)
+        #: the narrow phase's robots (``contact.resolve``): vertices, CSR of pieces, heights,
+        #: CSR of each robot's pieces, bounding radii
+        self._bodies = (
+            np.vstack(verts) if verts else np.zeros((0, 2)),
+            np.array(starts, dtype=np.int64),
+            np.array(zs, dtype=float).reshape(-1, 2),
+            np.array(robot_starts, dtype=np.int64),
+            radius,
+        )
         self.min_extent = np.maximum(np.asarray(min_extent, dtype=float), 1e-3)
-        #: With the broad phase off every robot is tested by pymunk each step (the baseline
-        #: the step benchmark compares against).
+        #: With the broad phase off every robot is tested by the narrow phase each step (the
+        #: baseline the step benchmark compares against).
         self.broadphase = True
-        self._placed = np.full((len(movers), 3), np.nan)  # last pose given to each body
         self._build_grid(resolution)
         #: the static grid as the compiled broad phase takes it (``broadphase.near_robots``)
         self._grid_args = (
@@ -112,19 +111,49 @@ class Physics:
             if self.grid is None
             else (self.grid, *map(float, self.grid_origin), float(self.grid_cell))
         )
-
-    def _register(self, s: pymunk.Shape, owner: int, z0: float, z1: float, model: int) -> None:
-        if owner < 0:
-            self.space.add(s)
-        self._z[s] = (z0, z1)
-        self._owner[s] = owner
-        self.hit_model[s] = model
+        self._static: tuple | None = None  # the narrow phase's static segments, binned once
+        self._pymunk: PymunkPhysics | None = None
 
     def attach(self) -> None:
-        """Add the robot shapes to the space (after construction, once)."""
-        for shapes in self.shapes:
-            if shapes:
-                self.space.add(*shapes)
+        """Build the pymunk oracle now, if it is the narrow phase (after construction, once)."""
+        if self.narrow == "pymunk":
+            self.oracle()
+
+    def oracle(self) -> PymunkPhysics:
+        """pymunk's world of the same geometry (built on first use)."""
+        if self._pymunk is None:
+            self._pymunk = PymunkPhysics(self.static_parts, self.movers)
+        return self._pymunk
+
+    @property
+    def space(self):
+        """The pymunk oracle's space (benchmarks cast pymunk's rays in it)."""
+        return self.oracle().space
+
+    def place(self, slot: int, x: float, y: float, a: float) -> None:
+        """Put robot ``slot``'s pymunk body at a pose (the oracle's)."""
+        self.oracle().place(slot, x, y, a)
+
+    def _contact_static(self) -> tuple:
+        """The static segments (non-degenerate), their heights and a grid of their boxes."""
+        from ..casters import fastcast, kernels
+
+        rows, zs = [], []
+        for part in self.static_parts:
+            keep = ~(
+                (part.edges[:, 0] == part.edges[:, 2]) & (part.edges[:, 1] == part.edges[:, 3])
+            )
+            rows.append(part.edges[keep])
+            zs.append(np.tile([part.zmin, part.zmax], (int(keep.sum()), 1)))
+        se = np.ascontiguousarray(np.vstack(rows)) if rows else np.zeros((0, 4))
+        sz = np.ascontiguousarray(np.vstack(zs)) if zs else np.zeros((0, 2))
+        self._stamp = np.zeros(len(se) + 1, dtype=np.int64)
+        if len(se) == 0:
+            return se, sz, np.zeros(5), np.zeros(1, np.int64), np.zeros(0, np.int64)
+        cell = max(CONTACT_CELL_RADII * float(self.radius.max(initial=0.0)), MIN_GRID_CELL)
+        box = fastcast._box(se, cell)
+        start, items = kernels.bin_segments(se, box[0], box[1], box[2], int(box[3]), int(box[4]))
+        return se, sz, box, start, items
 
     # -- static broad phase -----------------------------------------------------------------
     def _build_grid(self, resolution: float) -> None:
@@ -152,7 +181,105 @@ class Physics:
         self.grid_origin = (x0, y0)
         self.grid_cell = cell
 
-    # -- narrow phase -----------------------------------------------------------------------
+    # -- the step ----------------------------------------------------------------------------
+    def move(self, old: np.ndarray, new: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Accept or refuse each robot's move; returns (poses, stalled)."""
+        n = len(old)
+        if n == 0:
+            return new.copy(), np.zeros(0, dtype=bool)
+        old = np.ascontiguousarray(old, dtype=float)
+        new = np.ascontiguousarray(new, dtype=float)
+        near, step, candidates = broadphase.near_robots(
+            old, new, self.radius, self.active, *self._grid_args
+        )
+        if not self.broadphase:
+            near[:] = True
+        elif candidates == 0:  # nothing near anything: every move stands
+            return new.copy(), np.zeros(n, dtype=bool)
+        cand = np.flatnonzero(near & self.active)
+        if cand.size == 0:
+            return new.copy(), np.zeros(n, dtype=bool)
+        nsub = np.maximum(1, np.ceil(step / (SUBSTEP_FRACTION * self.min_extent))).astype(np.int64)
+        if self.narrow == "pymunk":
+            return self.oracle().move(old, new, cand, nsub)
+        from . import contact
+
+        if self._static is None:
+            self._static = self._contact_static()
+        da = np.zeros(n)
+        for i in cand.tolist():  # the turn of each move, as the pymunk loop took it
+            da[i] = math.remainder(new[i, 2] - old[i, 2], math.tau)
+        return contact.resolve(old, new, da, nsub, cand, self._bodies, self._static, self._stamp)
+
+
+class PymunkPhysics:
+    """The narrow phase in pymunk (the compiled one's oracle): static segments, robot bodies as
+    kinematic bodies of convex polygons and segments, ``shape_query`` for overlaps."""
+
+    def __init__(self, static_parts: list[StaticPart], movers: list[list[MoverPart]]) -> None:
+        import pymunk
+
+        self.space = pymunk.Space()
+        self._z: dict = {}
+        self._owner: dict = {}  # shape -> -1 static, else robot slot
+        self.hit_model: dict = {}
+        for part in static_parts:
+            for x0, y0, x1, y1 in part.edges:
+                if x0 == x1 and y0 == y1:
+                    continue
+                s = pymunk.Segment(self.space.static_body, (x0, y0), (x1, y1), 0.0)
+                self.space.add(s)
+                self._register(s, -1, part)
+        self.bodies: list = []
+        self.shapes: list[list] = []
+        for slot, parts in enumerate(movers):
+            body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+            self.space.add(body)
+            shapes = []
+            filt = pymunk.ShapeFilter(group=slot + 1)
+            for part in parts:
+                for poly in part.polygons:
+                    for piece in geometry.convex_parts(poly):
+                        shapes.append(pymunk.Poly(body, [tuple(p) for p in piece]))
+                        self._register(shapes[-1], slot, part)
+                for x0, y0, x1, y1 in part.edges:
+                    shapes.append(pymunk.Segment(body, (x0, y0), (x1, y1), 0.0))
+                    self._register(shapes[-1], slot, part)
+            for s in shapes:
+                s.filter = filt
+            if shapes:
+                self.space.add(*shapes)
+            self.bodies.append(body)
+            self.shapes.append(shapes)
+        #: Chipmunk itself, when this pymunk lets us at it: :meth:`place` calls it directly
+        self._cp, self._space_ptr, self._body_ptrs = chipmunk(self.space, self.bodies)
+        self._placed = np.full((len(movers), 3), np.nan)  # last pose given to each body
+
+    def _register(self, s, owner: int, part: StaticPart | MoverPart) -> None:
+        self._z[s] = (part.zmin, part.zmax)
+        self._owner[s] = owner
+        self.hit_model[s] = part.model_index
+
+    def move(
+        self, old: np.ndarray, new: np.ndarray, cand: np.ndarray, nsubs: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The candidates' moves (``Physics.move``'s), tested by pymunk: (poses, stalled)."""
+        out = new.copy()
+        stalled = np.zeros(len(old), dtype=bool)
+        cset = set(cand.tolist())
+        # Bodies of robots that were candidates last step still sit where they were left.
+        stale = cand[np.any(self._placed[cand] != old[cand], axis=1)]
+        for i in stale.tolist():
+            self.place(i, *old[i].tolist())
+        olds, news = old[cand].tolist(), new[cand].tolist()
+        for i, o, nw, nsub in zip(cand.tolist(), olds, news, nsubs[cand].tolist(), strict=True):
+            if self._blocked(i, o, nw, nsub, cset):
+                stalled[i] = True
+                out[i] = old[i]
+                self.place(i, *o)
+        self._placed[cand] = out[cand]
+        return out, stalled
+
     def place(self, slot: int, x: float, y: float, a: float) -> None:
         _cp = self._cp
         if _cp is not None:  # the same three Chipmunk calls pymunk's setters make, minus overhead
@@ -179,42 +306,6 @@ class Physics:
                     return self.hit_model[hit.shape]
         return None
 
-    def move(self, old: np.ndarray, new: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Accept or refuse each robot's move; returns (poses, stalled)."""
-        n = len(old)
-        if n == 0:
-            return new.copy(), np.zeros(0, dtype=bool)
-        old = np.ascontiguousarray(old, dtype=float)
-        near, step, candidates = broadphase.near_robots(
-            old, np.ascontiguousarray(new, dtype=float), self.radius, self.active,
-            *self._grid_args,
-        )  # fmt: skip
-        if not self.broadphase:
-            near[:] = True
-        elif candidates == 0:  # nothing near anything: every move stands
-            return new.copy(), np.zeros(n, dtype=bool)
-        out = new.copy()
-        stalled = np.zeros(n, dtype=bool)
-        cand = np.flatnonzero(near & self.active)
-        if cand.size == 0:
-            return out, stalled
-        cset = set(cand.tolist())
-        # Bodies of robots that were candidates last step still sit where they were left.
-        stale = cand[np.any(self._placed[cand] != old[cand], axis=1)]
-        for i in stale.tolist():
-            self.place(i, *old[i].tolist())
-        olds, news = old[cand].tolist(), new[cand].tolist()
-        nsubs = np.maximum(1, np.ceil(step[cand] / (SUBSTEP_FRACTION * self.min_extent[cand])))
-        for i, o, nw, nsub in zip(
-            cand.tolist(), olds, news, nsubs.astype(int).tolist(), strict=True
-        ):
-            if self._blocked(i, o, nw, nsub, cset):
-                stalled[i] = True
-                out[i] = old[i]
-                self.place(i, *o)
-        self._placed[cand] = out[cand]
-        return out, stalled
-
     def _blocked(self, i: int, o: list, nw: list, nsub: int, near: set[int]) -> bool:
         """Robot ``i`` moved from pose ``o`` to ``nw`` in ``nsub`` tests: does it overlap?
         (Its body is left at the last pose tested.)"""
@@ -231,7 +322,7 @@ class Physics:
         return False
 
 
-def chipmunk(space: pymunk.Space, bodies: list[pymunk.Body]) -> tuple:
+def chipmunk(space, bodies: list) -> tuple:
     """pymunk's cffi handle to Chipmunk, the space's pointer and each body's: (lib, space,
     bodies), or (None, None, []) when this pymunk does not have them. Private pymunk (7.x:
     ``pymunk._chipmunk.lib``, ``Space._space``, ``Body._body``), so kept here alone, and
