@@ -15,9 +15,10 @@ from zenstage.tools.bench.sim import arena_world_text
 #: Packages a start-up may do without, and what each costs it (2026-12-22, this machine).
 HEAVY = (
     "numba",  # 0.2-0.3 s, and 0.3 s more for its first kernel
-    "scipy.spatial",  # 0.2 s: the k-d tree of large swarms only
+    "scipy.spatial",  # 0.2 s: no k-d tree any more (the broad phase grids the robots)
     "scipy.linalg",  # 0.2-0.3 s: numba's BLAS probe
     "cffi",  # 40 ms: numba's cffi support
+    "pymunk",  # the narrow phase's oracle only (and polygons that are not convex)
     "zenoh",
     "msgspec",  # the wire: only commands that talk over Zenoh
     "tqdm",  # the progress line: only when one is drawn
@@ -36,10 +37,10 @@ def _loaded_by_sim(world: str, *opts: str) -> set[str]:
     return set(r.stdout.splitlines()[-1].split())
 
 
-def test_a_world_without_sensors_loads_no_compiler_and_no_scipy(tmp_path):
+def test_a_world_without_sensors_loads_only_the_compiled_physics(tmp_path):
     world = tmp_path / "bots.world"
     world.write_text(arena_world_text(3, seed=26, size=6.0))  # 3 robots: the pair broad phase
-    assert _loaded_by_sim(str(world), "--steps", "20", "--speed", "0.4", "0.3") == set()
+    assert _loaded_by_sim(str(world), "--steps", "20", "--speed", "0.4", "0.3") == {"numba"}
 
 
 def test_stages_simple_world_loads_numba_but_not_what_numba_could_use():

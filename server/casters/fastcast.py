@@ -35,7 +35,7 @@ import numpy as np
 
 from . import fastpaint
 from .jit import numba
-from .rays import ANY_HEIGHT, CameraView, Hits, Rays, Segments, color_bytes
+from .rays import ANY_HEIGHT, CameraView, Hits, Rays, Segments, color_bytes, place_rays
 
 #: Chosen: about this many segments per grid cell on average (sizes each grid's cell).
 SEGMENTS_PER_CELL = 2.0
@@ -64,7 +64,7 @@ def _cell(edges: np.ndarray) -> float:
     return float(np.clip(math.sqrt(area * SEGMENTS_PER_CELL / len(edges)), CELL_MIN, CELL_MAX))
 
 
-def _box(edges: np.ndarray, cell: float) -> np.ndarray:
+def grid_box(edges: np.ndarray, cell: float) -> np.ndarray:
     """(x0, y0, cell, nx, ny) of a grid over the segments' box, grown by half a cell."""
     if len(edges) == 0:
         return np.array([0.0, 0.0, 1.0, 0, 0])
@@ -90,7 +90,7 @@ def _kernels() -> ModuleType:
 def _grid(edges: np.ndarray, eslot: np.ndarray, base: int, cell: float) -> tuple:
     """The kernels' grid tuple (``kernels.py``) of ``edges`` (carried by robots ``eslot``, -1
     static), whose first is segment ``base``."""
-    box = _box(edges, cell)
+    box = grid_box(edges, cell)
     k = _kernels()
     start, items = k.bin_segments(edges, box[0], box[1], box[2], int(box[3]), int(box[4]))
     islot, skip = k.slot_runs(start, items, np.ascontiguousarray(eslot, dtype=np.int64))
@@ -218,6 +218,18 @@ class CompiledCaster:
             blocks = numba().get_num_threads()
             return Hits(*k.cast_first_parallel(self._rays(rays), self._scene, blocks))
         return Hits(*k.cast_first(self._rays(rays), self._scene))
+
+    def first_hits_local(self, local, slot, poses, length, z, kind, robot):
+        """The rays placed and cast in one kernel (``kernels.place_and_cast``); a batch big
+        enough for numba's threads is placed, then cast on them."""
+        if len(local) >= PARALLEL_MIN_RAYS:
+            ox, oy, ang = place_rays(local, slot, poses, robot)
+            return ox, oy, ang, self.first_hits(Rays(ox, oy, ang, length, z, slot, kind))
+        k = self._k or self._prepare()
+        x, y, a, dist, seg = k.place_and_cast(
+            local, slot, np.ascontiguousarray(poses, dtype=float), length, z, kind, self._scene
+        )
+        return x, y, a, Hits(dist, seg)
 
     def all_hits(self, rays: Rays) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Every hit (ray, segment, distance), sorted by ray, then distance, then segment."""

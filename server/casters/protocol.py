@@ -42,6 +42,20 @@ class Caster(Protocol):
         """The nearest hit of every ray (its length and -1 on a miss)."""
         ...
 
+    def first_hits_local(
+        self,
+        local: np.ndarray,
+        slot: np.ndarray,
+        poses: np.ndarray,
+        length: np.ndarray,
+        z: np.ndarray,
+        kind: np.ndarray,
+        robot: int | None,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, Hits]:
+        """Rays given in their robots' frames (``rays.place_rays``: ``local``, ``slot``,
+        ``robot``) placed at ``poses`` and cast: (ox, oy, heading, their nearest hits)."""
+        ...
+
     def all_hits(self, rays: Rays) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Every hit as (ray, segment, distance) arrays, sorted by ray, distance, segment."""
         ...

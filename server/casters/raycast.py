@@ -110,6 +110,11 @@ class RayCaster:
             dist[lo + hit], seg[lo + hit] = d[hit], j[hit]
         return Hits(dist, seg)
 
+    def first_hits_local(self, local, slot, poses, length, z, kind, robot):
+        """The rays placed (``place_rays``), then :meth:`first_hits`."""
+        ox, oy, ang = place_rays(local, slot, poses, robot)
+        return ox, oy, ang, self.first_hits(Rays(ox, oy, ang, length, z, slot, kind))
+
     def all_hits(self, rays: Rays) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Every hit (ray, segment, distance), sorted by ray, then distance, then segment."""
         ri, si, dist = [np.zeros(0, np.int64)], [np.zeros(0, np.int64)], [np.zeros(0)]

@@ -151,7 +151,7 @@ class Physics:
         if len(se) == 0:
             return se, sz, np.zeros(5), np.zeros(1, np.int64), np.zeros(0, np.int64)
         cell = max(CONTACT_CELL_RADII * float(self.radius.max(initial=0.0)), MIN_GRID_CELL)
-        box = fastcast._box(se, cell)
+        box = fastcast.grid_box(se, cell)
         start, items = kernels.bin_segments(se, box[0], box[1], box[2], int(box[3]), int(box[4]))
         return se, sz, box, start, items
 

@@ -50,6 +50,8 @@ class FusedPlan:
     own_bodies_only: bool = False
     #: the slot that carries every ray (``rays.one_robot``), worked out once
     robot: int | None = None
+    #: some array's rays get noise on their headings before they are cast (``perturb``)
+    perturbed: bool = True
 
     @property
     def static_only(self) -> bool:
@@ -102,14 +104,15 @@ class Sensing:
         arrays = [p.array for p in parts]
         slot = np.concatenate([a.slot for a in arrays])
         return FusedPlan(
-            np.vstack([a.local for a in arrays]),
-            slot,
-            np.concatenate([a.length for a in arrays]),
+            np.ascontiguousarray(np.vstack([a.local for a in arrays]), dtype=float),
+            np.ascontiguousarray(slot, dtype=np.int64),
+            np.ascontiguousarray(np.concatenate([a.length for a in arrays]), dtype=float),
             tuple(parts),
-            np.concatenate([a.z for a in arrays]),
-            np.concatenate([np.full(len(a.local), a.ray_kind) for a in arrays]),
+            np.ascontiguousarray(np.concatenate([a.z for a in arrays]), dtype=float),
+            np.concatenate([np.full(len(a.local), a.ray_kind, dtype=np.int64) for a in arrays]),
             self.caster.skips_unseen_bodies and self._on_the_only_body([slot]),
             rays.one_robot(slot),
+            any(a.angle_noisy for a in arrays),
         )
 
     def sense(self, poses: np.ndarray, rng: np.random.Generator) -> None:
@@ -121,7 +124,16 @@ class Sensing:
         others = self._others
         if not self._alone and (not fused_static or any(a.needs_moving_bodies for a in others)):
             self.caster.update(poses)  # robot bodies are seen by someone: move them
-        if plan is not None:
+        if plan is not None and not plan.perturbed:  # placed and cast in one call
+            ox, oy, ang, h = self.caster.first_hits_local(
+                plan.local, plan.slot, poses, plan.length, plan.z, plan.kind, plan.robot
+            )
+            for p in plan.parts:
+                s = slice(p.start, p.stop)
+                p.array.finish(
+                    ox[s], oy[s], ang[s], rays.Hits(h.dist[s], h.seg[s]), self.caster, rng
+                )
+        elif plan is not None:
             ox, oy, ang = rays.place_rays(plan.local, plan.slot, poses, plan.robot)
             for p in plan.parts:
                 ang[p.start : p.stop] = p.array.perturb(ang[p.start : p.stop], rng)

@@ -56,6 +56,9 @@ class FirstHitArray(SensorArray, Protocol):
     """An array that wants each ray's first hit: its rays join the fused cast."""
 
     first_hit: ClassVar[bool] = True
+    #: whether :meth:`perturb` changes the headings (if no array's does, the rays are placed
+    #: and cast in one call)
+    angle_noisy: bool = False
 
     def perturb(self, ang: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """The ray headings ``ang`` with this array's noise, before the cast (draws from
