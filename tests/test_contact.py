@@ -126,3 +126,17 @@ def test_no_robot_crosses_a_thin_wall_at_any_speed(tmp_path, speed):
         if w.drive.stall[i]:
             assert np.array_equal(w.poses[i], before)  # a stalled robot stays put
     assert w.drive.stall[i] and w.drive.collisions[i] > 0
+
+
+def test_a_turn_is_the_remainder_pymunk_s_loop_took():
+    """``contact.turn`` is ``math.remainder(x, tau)`` bit for bit over every change of heading
+    a step can make (both headings in [-pi, pi]), ties and the wrap at pi included."""
+    import math
+
+    from zenstage.server.sim import contact
+
+    rng = np.random.default_rng(9)
+    xs = np.concatenate([rng.uniform(-2 * np.pi, 2 * np.pi, 20_000),
+                         [0.0, -0.0, np.pi, -np.pi, 2 * np.pi, -2 * np.pi, 1e-300]])  # fmt: skip
+    for x in xs:
+        assert contact.turn(float(x)) == math.remainder(float(x), math.tau), x

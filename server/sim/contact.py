@@ -27,6 +27,8 @@ import numpy as np
 from ..casters.jit import numba
 
 njit = numba().njit
+#: a full turn (rad)
+TAU = math.tau
 
 
 @njit(cache=True, inline="always")
@@ -132,12 +134,20 @@ def _blocked(
 
 
 @njit(cache=True)
-def resolve(old, new, da, nsub, cand, bodies, static, stamp):  # pragma: no cover - compiled
-    """Moves of the candidate robots ``cand`` (ascending) from ``old`` to ``new`` (N, 3), each
-    tested at ``nsub`` poses along the way (headings turning by ``da``, the last pose ``new``
-    itself). ``bodies`` is ``(vertices (V, 2), piece starts (P+1,), piece heights (P, 2), each
-    robot's first piece (N+1,), radii (N,))``; ``static`` is ``(segments (S, 4), heights
-    (S, 2), box, start, items)`` (their boxes binned, as ``kernels.bin_segments``); ``stamp``
+def turn(x):  # pragma: no cover - compiled
+    """``math.remainder(x, tau)`` (which numba lacks) for a step's change of heading, |x| <
+    5 pi: x - n tau with n the nearest integer to x / tau (ties to even), which is exact there
+    (Sterbenz: x and n tau within a factor of two), as the remainder itself is."""
+    return x - np.rint(x / TAU) * TAU
+
+
+@njit(cache=True)
+def resolve(old, new, nsub, cand, bodies, static, stamp):  # pragma: no cover - compiled
+    """Moves of the candidate robots ``cand`` (ascending) from ``old`` to ``new`` (N, 3),
+    each tested at ``nsub`` poses along the way (headings turning the short way, the last pose
+    ``new`` itself). ``bodies``: (vertices (V, 2), piece starts (P+1,), piece heights (P, 2),
+    each robot's first piece (N+1,), radii (N,)); ``static``: (segments (S, 4), heights
+    (S, 2), box, start, items), their boxes binned as ``kernels.bin_segments`` bins; ``stamp``
     (S+1,) marks the segments a query has met, its last element the last query's tag.
     Returns (poses, stalled): a blocked robot keeps its old pose and stalls."""
     n = old.shape[0]
@@ -158,13 +168,14 @@ def resolve(old, new, da, nsub, cand, bodies, static, stamp):  # pragma: no cove
         ox, oy, oa = old[i, 0], old[i, 1], old[i, 2]
         nx, ny, na = new[i, 0], new[i, 1], new[i, 2]
         m = nsub[i]
+        da = turn(na - oa)
         hit = False
         for k in range(1, m + 1):
             if k == m:
                 x, y, a = nx, ny, na
             else:
                 f = k / m
-                x, y, a = ox + (nx - ox) * f, oy + (ny - oy) * f, oa + da[i] * f
+                x, y, a = ox + (nx - ox) * f, oy + (ny - oy) * f, oa + da * f
             hit, tag = _blocked(i, x, y, a, bodies, static, cur, is_cand, buf_a, buf_b, seg,
                                 stamp, tag)  # fmt: skip
             if hit:

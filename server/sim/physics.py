@@ -206,10 +206,7 @@ class Physics:
 
         if self._static is None:
             self._static = self._contact_static()
-        da = np.zeros(n)
-        for i in cand.tolist():  # the turn of each move, as the pymunk loop took it
-            da[i] = math.remainder(new[i, 2] - old[i, 2], math.tau)
-        return contact.resolve(old, new, da, nsub, cand, self._bodies, self._static, self._stamp)
+        return contact.resolve(old, new, nsub, cand, self._bodies, self._static, self._stamp)
 
 
 class PymunkPhysics:
