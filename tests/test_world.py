@@ -322,3 +322,24 @@ def test_the_compiled_broad_phase_finds_what_brute_force_finds(n):
         assert cand == int(np.sum(want & active))
         seen += (int(want.sum()), int((~want).sum()))
     assert seen.all()
+
+
+def test_the_compiled_proposal_is_numpys_bit_for_bit():
+    """``position._propose`` (every drive but car-like) against numpy's clip and
+    ``trig.advance``: the same velocities and poses, signed zeros and bounds included."""
+    from zenstage.server.casters import trig
+    from zenstage.server.sim.models.position import _clip, _propose
+
+    rng = np.random.default_rng(8)
+    for _ in range(200):
+        n = int(rng.integers(1, 30))
+        poses = np.column_stack([rng.uniform(-9, 9, (n, 2)), rng.uniform(-np.pi, np.pi, n)])
+        cmd = rng.choice([0.0, -0.0, 0.3, -2.0, 5.0, 1e-300], (n, 3)) * rng.uniform(0, 2, (n, 3))
+        keep = rng.choice([0.0, 1.0], (n, 3))
+        vmin, vmax = -rng.uniform(0, 3, (n, 3)), rng.uniform(0, 3, (n, 3))
+        want_v = _clip(cmd * keep, vmin, vmax)
+        want = np.empty((n, 3))
+        trig._advance(poses, want_v * 0.1, want)
+        vel, got = np.empty((n, 3)), np.empty((n, 3))
+        _propose(poses, cmd, keep, vmin, vmax, 0.1, vel, got)
+        assert vel.tobytes() == want_v.tobytes() and got.tobytes() == want.tobytes()

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...casters import trig
+from ...casters.jit import njit
 from ..worldfile import Entity, WorldFileError
 from .model import Model
 
@@ -51,6 +52,27 @@ def clip_ufunc():
 
 
 _clip = clip_ufunc()
+
+
+@njit(cache=True)
+def _propose(poses, cmd, keep, vmin, vmax, dt, vel, out):  # pragma: no cover - compiled
+    """:meth:`PositionArray.propose` without car-like drives, in one call and in numpy's
+    order of operations: ``vel = clip(cmd * keep, vmin, vmax)`` (numpy's clip: a NaN stays,
+    the bound where ``x > lo`` / ``x < hi`` fails), then ``trig.advance`` by ``vel * dt``."""
+    for i in range(poses.shape[0]):
+        for j in range(3):
+            x = cmd[i, j] * keep[i, j]
+            if not math.isnan(x):
+                x = x if x > vmin[i, j] else vmin[i, j]
+                x = x if x < vmax[i, j] else vmax[i, j]
+            vel[i, j] = x
+        dx, dy, da = vel[i, 0] * dt, vel[i, 1] * dt, vel[i, 2] * dt
+        a = poses[i, 2]
+        c, s = math.cos(a), math.sin(a)
+        out[i, 0] = poses[i, 0] + dx * c - dy * s
+        out[i, 1] = poses[i, 1] + dx * s + dy * c
+        na = a + da
+        out[i, 2] = math.atan2(math.sin(na), math.cos(na))
 
 
 @dataclass
@@ -230,6 +252,12 @@ class PositionArray:
         """Velocities for this step and the poses (N, 3) they lead to, collisions ignored."""
         if self._position_controlled:
             self._position_control()
+        if not self._any_car:  # velocities to poses in one compiled call
+            self.vel = np.empty_like(self.cmd)
+            out = np.empty((len(poses), 3))
+            _propose(np.ascontiguousarray(poses, dtype=float), self.cmd, self._keep, self.vmin,
+                     self.vmax, dt, self.vel, out)  # fmt: skip
+            return out
         v = self.cmd * self._keep  # diff drive: no sideways speed
         if self._any_car:
             car = self._car
