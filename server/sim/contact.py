@@ -80,9 +80,10 @@ def _place(pv, lo, hi, x, y, c, s, out):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def _blocked(
-    i, x, y, a, bodies, static, cur, is_cand, buf_a, buf_b, seg, stamp, tag
+    i, x, y, a, bodies, static, cur, near, buf_a, buf_b, seg, stamp, tag
 ):  # pragma: no cover
-    """Whether robot ``i`` at (x, y, a) overlaps a static segment or another candidate."""
+    """Whether robot ``i`` at (x, y, a) overlaps a static segment or another candidate.
+    ``near`` is ``_cand_grid``'s grid of the candidates; returns (blocked, last tag)."""
     pv, p_start, p_z, r_start, radius = bodies
     se, sz, box, g_start, g_items = static
     c, s = math.cos(a), math.sin(a)
@@ -113,24 +114,68 @@ def _blocked(
                         seg[1, 0], seg[1, 1] = se[e, 2], se[e, 3]
                         if overlap(buf_a, na, seg, 2):
                             return True, tag
-    # the other candidates, where they stand now
-    for j in range(cur.shape[0]):
-        if j == i or not is_cand[j]:
-            continue
-        dx, dy = cur[j, 0] - x, cur[j, 1] - y
-        if math.hypot(dx, dy) > ri + radius[j]:
-            continue
-        cj, sj = math.cos(cur[j, 2]), math.sin(cur[j, 2])
-        for p in range(r_start[i], r_start[i + 1]):
-            na = _place(pv, p_start[p], p_start[p + 1], x, y, c, s, buf_a)
-            z0, z1 = p_z[p, 0], p_z[p, 1]
-            for pj in range(r_start[j], r_start[j + 1]):
-                if not (p_z[pj, 0] <= z1 and p_z[pj, 1] >= z0):
+    # the other candidates, where they stand now (their old poses binned: a cell apart at most)
+    gx, gy, gcell, gnx, gny, c_start, c_items = near
+    ci = min(max(int((x - gx) / gcell), 0), gnx - 1)
+    cj_ = min(max(int((y - gy) / gcell), 0), gny - 1)
+    for bj in range(max(cj_ - 1, 0), min(cj_ + 2, gny)):
+        for bi in range(max(ci - 1, 0), min(ci + 2, gnx)):
+            k = bj * gnx + bi
+            for q in range(c_start[k], c_start[k + 1]):
+                j = c_items[q]
+                if j == i:
                     continue
-                nb = _place(pv, p_start[pj], p_start[pj + 1], cur[j, 0], cur[j, 1], cj, sj, buf_b)
-                if overlap(buf_a, na, buf_b, nb):
-                    return True, tag
+                dx, dy = cur[j, 0] - x, cur[j, 1] - y
+                if math.hypot(dx, dy) > ri + radius[j]:
+                    continue
+                cj, sj = math.cos(cur[j, 2]), math.sin(cur[j, 2])
+                for p in range(r_start[i], r_start[i + 1]):
+                    na = _place(pv, p_start[p], p_start[p + 1], x, y, c, s, buf_a)
+                    z0, z1 = p_z[p, 0], p_z[p, 1]
+                    for pj in range(r_start[j], r_start[j + 1]):
+                        if not (p_z[pj, 0] <= z1 and p_z[pj, 1] >= z0):
+                            continue
+                        nb = _place(pv, p_start[pj], p_start[pj + 1], cur[j, 0], cur[j, 1],
+                                    cj, sj, buf_b)  # fmt: skip
+                        if overlap(buf_a, na, buf_b, nb):
+                            return True, tag
     return False, tag
+
+
+@njit(cache=True)
+def _cand_grid(old, new, cand, radius):  # pragma: no cover - compiled
+    """The candidates binned by their old positions in cells of 2 r_max + s_max (the largest
+    radius and move among them): a robot within reach of a test pose (r_i + r_j of where it
+    stands now, at most s_max from its old pose) lies in the pose's cell or a neighbour.
+    Returns (x0, y0, cell, nx, ny, start, items)."""
+    lo_x, lo_y, hi_x, hi_y, r_max, s_max = np.inf, np.inf, -np.inf, -np.inf, 0.0, 0.0
+    for i in cand:
+        lo_x, hi_x = min(lo_x, old[i, 0]), max(hi_x, old[i, 0])
+        lo_y, hi_y = min(lo_y, old[i, 1]), max(hi_y, old[i, 1])
+        r_max = max(r_max, radius[i])
+        s_max = max(s_max, math.hypot(new[i, 0] - old[i, 0], new[i, 1] - old[i, 1]))
+    cell = max(2.0 * r_max + s_max, 1e-6)
+    while True:
+        nx = int((hi_x - lo_x) / cell) + 1
+        ny = int((hi_y - lo_y) / cell) + 1
+        if nx * ny <= 4 * cand.shape[0] + 16:
+            break
+        cell *= 2.0
+    count = np.zeros(nx * ny + 1, dtype=np.int64)
+    cell_of = np.empty(cand.shape[0], dtype=np.int64)
+    for q in range(cand.shape[0]):
+        i = cand[q]
+        a = min(int((old[i, 0] - lo_x) / cell), nx - 1)
+        b = min(int((old[i, 1] - lo_y) / cell), ny - 1)
+        cell_of[q] = b * nx + a
+        count[cell_of[q] + 1] += 1
+    start = np.cumsum(count)
+    fill = start[:-1].copy()
+    items = np.empty(cand.shape[0], dtype=np.int64)
+    for q in range(cand.shape[0]):
+        items[fill[cell_of[q]]] = cand[q]
+        fill[cell_of[q]] += 1
+    return lo_x, lo_y, cell, nx, ny, start, items
 
 
 @njit(cache=True)
@@ -154,9 +199,7 @@ def resolve(old, new, nsub, cand, bodies, static, stamp):  # pragma: no cover - 
     out = new.copy()
     stalled = np.zeros(n, dtype=np.bool_)
     cur = old.copy()
-    is_cand = np.zeros(n, dtype=np.bool_)
-    for i in cand:
-        is_cand[i] = True
+    near = _cand_grid(old, new, cand, bodies[4])
     p_start = bodies[1]
     width = 2
     for p in range(p_start.shape[0] - 1):
@@ -176,7 +219,7 @@ def resolve(old, new, nsub, cand, bodies, static, stamp):  # pragma: no cover - 
             else:
                 f = k / m
                 x, y, a = ox + (nx - ox) * f, oy + (ny - oy) * f, oa + da * f
-            hit, tag = _blocked(i, x, y, a, bodies, static, cur, is_cand, buf_a, buf_b, seg,
+            hit, tag = _blocked(i, x, y, a, bodies, static, cur, near, buf_a, buf_b, seg,
                                 stamp, tag)  # fmt: skip
             if hit:
                 break
