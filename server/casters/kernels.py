@@ -246,10 +246,10 @@ def cast_first(rays, scene):
 
 
 @njit(cache=True)
-def place_and_cast(local, slot, poses, length, z, kind, scene):
-    """Rays in their robots' frames placed at ``poses`` and cast, in one call: what
-    ``rays._place_many`` then ``cast_first`` give (the same operations in the same order).
-    Returns (ox, oy, heading, distance, segment)."""
+def place_local(local, slot, poses):
+    """``rays.place_rays`` for rays of many robots: x = px + lx c - ly s, y = py + lx s + ly c,
+    heading = pa + la (in numpy's order of operations: the same bits), with the C library's
+    cos and sin of each robot's heading (``trig.py``: never numpy's CPU-dependent kernels)."""
     m = poses.shape[0]
     cos_a, sin_a = np.empty(m), np.empty(m)
     for k in range(m):
@@ -267,6 +267,15 @@ def place_and_cast(local, slot, poses, length, z, kind, scene):
         x[r] = poses[k, 0] + lx * c - ly * s
         y[r] = poses[k, 1] + lx * s + ly * c
         a[r] = poses[k, 2] + la
+    return x, y, a
+
+
+@njit(cache=True)
+def place_and_cast(local, slot, poses, length, z, kind, scene):
+    """``place_local`` then ``cast_first`` in one call. Returns (ox, oy, heading, distance,
+    segment)."""
+    x, y, a = place_local(local, slot, poses)
+    n = local.shape[0]
     dist, seg = np.empty(n), np.empty(n, dtype=np.int64)
     _first_hits(0, n, (x, y, a, length, z, slot, kind), scene, dist, seg, np.empty(0),
                 np.empty(0, dtype=np.int64))  # fmt: skip

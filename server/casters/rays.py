@@ -14,8 +14,6 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .jit import njit
-
 #: Ray kinds: what a ray can see, one row of ``Segments.visible`` each (Stage's ranger_match,
 #: blob_match; a camera sees any body, a bumper what a robot can collide with). The scene says
 #: which bodies each kind sees (``server/sim/scene.py``, ``VISIBILITY``).
@@ -164,33 +162,10 @@ def place_rays(
         lx, ly = local[:, 0], local[:, 1]
         return px + lx * c - ly * s, py + lx * s + ly * c, local[:, 2] + pa
     # the trig once per robot, then the same products and sums per ray, compiled (a
-    # thousand sonar Pioneers: 4 ms of fancy indexing a step before)
-    return _place_many(
+    # thousand sonar Pioneers: 4 ms of fancy indexing a step before): ``kernels.place_local``
+    from .kernels import place_local
+
+    return place_local(
         np.ascontiguousarray(local, dtype=float), np.ascontiguousarray(slot, dtype=np.int64),
         np.ascontiguousarray(poses, dtype=float),
     )  # fmt: skip
-
-
-@njit(cache=True)
-def _place_many(local, slot, poses):  # pragma: no cover - compiled
-    """``place_rays`` for rays of many robots: x = px + lx c - ly s, y = py + lx s + ly c,
-    heading = pa + la (in numpy's order of operations: the same bits), with the C library's
-    cos and sin of each robot's heading (``trig.py``: never numpy's CPU-dependent kernels)."""
-    m = poses.shape[0]
-    cos_a, sin_a = np.empty(m), np.empty(m)
-    for k in range(m):
-        cos_a[k] = math.cos(poses[k, 2])
-        sin_a[k] = math.sin(poses[k, 2])
-    n = local.shape[0]
-    x, y, a = np.empty(n), np.empty(n), np.empty(n)
-    for r in range(n):
-        k = slot[r]
-        lx, ly, la = local[r, 0], local[r, 1], local[r, 2]
-        if k < 0:
-            x[r], y[r], a[r] = lx, ly, la
-            continue
-        c, s = cos_a[k], sin_a[k]
-        x[r] = poses[k, 0] + lx * c - ly * s
-        y[r] = poses[k, 1] + lx * s + ly * c
-        a[r] = poses[k, 2] + la
-    return x, y, a

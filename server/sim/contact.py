@@ -86,7 +86,9 @@ def _blocked(
     ``near`` is ``_cand_grid``'s grid of the candidates; returns (blocked, last tag)."""
     pv, p_start, p_z, r_start, radius = bodies
     se, sz, box, g_start, g_items = static
-    c, s = math.cos(a), math.sin(a)
+    # robot i's vertices placed once for this pose: piece p is buf_a[p_start[p] - v0:]
+    v0 = p_start[r_start[i]]
+    _place(pv, v0, p_start[r_start[i + 1]], x, y, math.cos(a), math.sin(a), buf_a)
     ri = radius[i]
     # the static segments whose boxes share a grid cell with the robot's box
     nx, ny = int(box[3]), int(box[4])
@@ -97,7 +99,7 @@ def _blocked(
         j0 = max(0, int(math.floor((y - ri - box[1]) / cell)))
         j1 = min(ny - 1, int(math.floor((y + ri - box[1]) / cell)))
         for p in range(r_start[i], r_start[i + 1]):
-            na = _place(pv, p_start[p], p_start[p + 1], x, y, c, s, buf_a)
+            piece, na = buf_a[p_start[p] - v0 :], p_start[p + 1] - p_start[p]
             z0, z1 = p_z[p, 0], p_z[p, 1]
             tag += 1
             for gj in range(j0, j1 + 1):
@@ -112,7 +114,7 @@ def _blocked(
                             continue
                         seg[0, 0], seg[0, 1] = se[e, 0], se[e, 1]
                         seg[1, 0], seg[1, 1] = se[e, 2], se[e, 3]
-                        if overlap(buf_a, na, seg, 2):
+                        if overlap(piece, na, seg, 2):
                             return True, tag
     # the other candidates, where they stand now (their old poses binned: a cell apart at most)
     gx, gy, gcell, gnx, gny, c_start, c_items = near
@@ -128,16 +130,17 @@ def _blocked(
                 dx, dy = cur[j, 0] - x, cur[j, 1] - y
                 if math.hypot(dx, dy) > ri + radius[j]:
                     continue
-                cj, sj = math.cos(cur[j, 2]), math.sin(cur[j, 2])
+                w0 = p_start[r_start[j]]  # robot j's vertices, placed once
+                _place(pv, w0, p_start[r_start[j + 1]], cur[j, 0], cur[j, 1],
+                       math.cos(cur[j, 2]), math.sin(cur[j, 2]), buf_b)  # fmt: skip
                 for p in range(r_start[i], r_start[i + 1]):
-                    na = _place(pv, p_start[p], p_start[p + 1], x, y, c, s, buf_a)
+                    piece, na = buf_a[p_start[p] - v0 :], p_start[p + 1] - p_start[p]
                     z0, z1 = p_z[p, 0], p_z[p, 1]
                     for pj in range(r_start[j], r_start[j + 1]):
                         if not (p_z[pj, 0] <= z1 and p_z[pj, 1] >= z0):
                             continue
-                        nb = _place(pv, p_start[pj], p_start[pj + 1], cur[j, 0], cur[j, 1],
-                                    cj, sj, buf_b)  # fmt: skip
-                        if overlap(buf_a, na, buf_b, nb):
+                        other, nb = buf_b[p_start[pj] - w0 :], p_start[pj + 1] - p_start[pj]
+                        if overlap(piece, na, other, nb):
                             return True, tag
     return False, tag
 
@@ -200,10 +203,10 @@ def resolve(old, new, nsub, cand, bodies, static, stamp):  # pragma: no cover - 
     stalled = np.zeros(n, dtype=np.bool_)
     cur = old.copy()
     near = _cand_grid(old, new, cand, bodies[4])
-    p_start = bodies[1]
-    width = 2
-    for p in range(p_start.shape[0] - 1):
-        width = max(width, p_start[p + 1] - p_start[p])
+    p_start, r_start = bodies[1], bodies[3]
+    width = 2  # the most vertices of one robot
+    for i in range(r_start.shape[0] - 1):
+        width = max(width, p_start[r_start[i + 1]] - p_start[r_start[i]])
     buf_a, buf_b = np.empty((width, 2)), np.empty((width, 2))
     seg = np.empty((2, 2))
     tag = stamp[-1]  # the last query's tag (stamps name queries, not steps)

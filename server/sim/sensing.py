@@ -124,21 +124,17 @@ class Sensing:
         others = self._others
         if not self._alone and (not fused_static or any(a.needs_moving_bodies for a in others)):
             self.caster.update(poses)  # robot bodies are seen by someone: move them
-        if plan is not None and not plan.perturbed:  # placed and cast in one call
-            ox, oy, ang, h = self.caster.first_hits_local(
-                plan.local, plan.slot, poses, plan.length, plan.z, plan.kind, plan.robot
-            )
-            for p in plan.parts:
-                s = slice(p.start, p.stop)
-                p.array.finish(
-                    ox[s], oy[s], ang[s], rays.Hits(h.dist[s], h.seg[s]), self.caster, rng
+        if plan is not None:
+            if not plan.perturbed:  # placed and cast in one call
+                ox, oy, ang, h = self.caster.first_hits_local(
+                    plan.local, plan.slot, poses, plan.length, plan.z, plan.kind, plan.robot
                 )
-        elif plan is not None:
-            ox, oy, ang = rays.place_rays(plan.local, plan.slot, poses, plan.robot)
-            for p in plan.parts:
-                ang[p.start : p.stop] = p.array.perturb(ang[p.start : p.stop], rng)
-            batch = rays.Rays(ox, oy, ang, plan.length, plan.z, plan.slot, plan.kind)
-            h = self.caster.first_hits(batch)
+            else:
+                ox, oy, ang = rays.place_rays(plan.local, plan.slot, poses, plan.robot)
+                for p in plan.parts:
+                    ang[p.start : p.stop] = p.array.perturb(ang[p.start : p.stop], rng)
+                batch = rays.Rays(ox, oy, ang, plan.length, plan.z, plan.slot, plan.kind)
+                h = self.caster.first_hits(batch)
             for p in plan.parts:
                 s = slice(p.start, p.stop)
                 part = rays.Hits(h.dist[s], h.seg[s])
