@@ -146,13 +146,24 @@ def cmd_serve(args: argparse.Namespace) -> int:
             return EXIT_USER_ERROR
         w.quit_time = args.quit_time
     speedup = args.speedup if args.speedup is not None else w.speedup
+    ros2 = None
+    if args.ros2:
+        from ..server.service.ros2.node import Ros2Options
+
+        domain = ros_domain(args.ros_domain_id)
+        if domain is None:
+            return EXIT_USER_ERROR
+        ros2 = Ros2Options(domain=domain)
     opts = ServeOptions(
         listen=args.listen,
         name=args.name,
-        sync=args.speedup is None,
+        # ROS 2 nodes hold no lockstep clock: with --ros2 the world runs free unless --sync
+        sync=args.sync or (args.speedup is None and not args.ros2),
         speedup=speedup,
         zenoh_config=args.zenoh_config,
         stay=args.stay,
+        connect=args.connect,
+        ros2=ros2,
     )
     try:
         svc = Service(w, opts)
@@ -186,6 +197,9 @@ def cmd_serve(args: argparse.Namespace) -> int:
         )
     for name, devs in svc.dev.by_robot.items():
         print(f"  robot {name}: " + ", ".join(f"{d.address} ({d.model.name})" for d in devs))
+    if svc.ros is not None:
+        for line in svc.ros.describe():
+            print(f"  {line}")
     print("zenstage serve: ready", flush=True)
 
     def on_signal(signum, frame):
@@ -204,6 +218,20 @@ def cmd_serve(args: argparse.Namespace) -> int:
         shown.set()
 
 
+def ros_domain(given: str | None) -> int | None:
+    """The ROS 2 domain id from --ros-domain-id or $ROS_DOMAIN_ID (None: said why)."""
+    import os
+
+    from ..server.service.ros2.formats import MAX_DOMAIN_ID
+
+    what, raw = ("--ros-domain-id", given) if given is not None else (
+        "ROS_DOMAIN_ID", os.environ.get("ROS_DOMAIN_ID", "").strip() or "0")
+    if raw.isdigit() and int(raw) <= MAX_DOMAIN_ID:
+        return int(raw)
+    print(f"zenstage: {what} must be an integer 0-{MAX_DOMAIN_ID}, got {raw!r}", file=sys.stderr)
+    return None
+
+
 def add_serve(command: Command) -> None:
     v = command("serve", "serve a world's devices over Zenoh")
     v.add_argument("world", help="a Stage world file")
@@ -213,6 +241,22 @@ def add_serve(command: Command) -> None:
         "tcp/127.0.0.1:7447)",
     )
     v.add_argument("--name", help="key prefix (none given: the world file's stem)")
+    v.add_argument(
+        "--connect",
+        action="append",
+        help="also connect to this Zenoh endpoint, e.g. ROS 2's rmw_zenohd at "
+        "tcp/127.0.0.1:7447 (repeatable)",
+    )
+    v.add_argument(
+        "--ros2",
+        action="store_true",
+        help="also serve every robot as ROS 2 topics over rmw_zenoh (odom, scan, image, "
+        "cmd_vel, /tf, /clock); free-running unless --sync (README: Using zenstage from ROS 2)",
+    )
+    v.add_argument(
+        "--ros-domain-id",
+        help="the ROS 2 domain (0-232; none given: $ROS_DOMAIN_ID, else 0)",
+    )
     mode = v.add_mutually_exclusive_group()
     mode.add_argument("--sync", action="store_true", help="lockstep with the clients (the default)")
     mode.add_argument(

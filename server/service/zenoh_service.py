@@ -18,7 +18,6 @@ import sys
 import threading
 import time
 from collections import Counter
-from dataclasses import dataclass
 
 import zenoh
 
@@ -26,6 +25,9 @@ from ...proxies import wire, zconfig
 from ..sim.world import World
 from .devices import DeviceServer
 from .lockstep import Lockstep
+from .options import ServeOptions, ServiceError, server_settings
+
+__all__ = ["ServeOptions", "Service", "ServiceError", "server_settings"]
 
 #: Lockstep must not lose a step's data: publishers block rather than drop when queues fill.
 BLOCK = zenoh.CongestionControl.BLOCK
@@ -47,35 +49,6 @@ def _log_stderr(line: str) -> None:
     """One write per line: Zenoh threads log concurrently and must not interleave."""
     sys.stderr.write(line + "\n")
     sys.stderr.flush()
-
-
-class ServiceError(Exception):
-    """A server that cannot start (bad endpoint, port in use): a one-line message."""
-
-
-@dataclass
-class ServeOptions:
-    listen: str | None = None  # None: the config file's, else tcp/127.0.0.1:7447
-    name: str | None = None
-    sync: bool = True
-    speedup: float = 1.0
-    zenoh_config: str | None = None
-    #: free-running: keep serving after quit_time (Stage quits there). A lockstep server always
-    #: stays: the next lockstep client to arrive starts a fresh episode.
-    stay: bool = False
-
-
-def server_settings(opts: ServeOptions) -> dict:
-    """The server's merged Zenoh settings (``proxies/zconfig.py``); a bad one: ServiceError."""
-    try:
-        return zconfig.settings(
-            "router",
-            listen=[opts.listen] if opts.listen else None,
-            file=opts.zenoh_config,
-            default_listen=[wire.endpoint()],
-        )
-    except zconfig.ConfigError as e:
-        raise ServiceError(str(e)) from None
 
 
 class Service:
@@ -147,6 +120,15 @@ class Service:
             s.declare_queryable(f"{p}/sim/req/*", self._on_sim_request),
         ]
         self.token = s.liveliness().declare_token(wire.server_token(p))
+        self.ros = None
+        if opts.ros2 is not None:  # ROS 2 topics on this session (only with --ros2)
+            from .ros2.node import open_node
+
+            try:
+                self.ros = open_node(s, self.dev, self.lock, self._drop, opts.ros2)
+            except ValueError as e:
+                self.close()
+                raise ServiceError(str(e)) from None
 
     def _matcher(self, key: str):
         def on_status(status: zenoh.MatchingStatus) -> None:
@@ -322,6 +304,8 @@ class Service:
         ckey = wire.clock_key(self.prefix)
         if listening[ckey]:
             self.clock_pub.put(self.dev.clock())
+        if self.ros is not None:
+            self.ros.publish()
 
     def stop(self) -> None:
         self._stop.set()
@@ -384,6 +368,8 @@ class Service:
         return 0
 
     def close(self) -> None:
+        if getattr(self, "ros", None) is not None:
+            self.ros.close()
         with contextlib.suppress(Exception):
             self.token.undeclare()
         with contextlib.suppress(Exception):
