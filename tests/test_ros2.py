@@ -19,7 +19,7 @@ import zenoh
 import zenoh.ext as zext
 from conftest import BOT_DEFINE
 from rosbags.typesys import Stores, get_typestore
-from serverfix import server_fixture  # noqa: F401  (the "server" fixture)
+from serverfix import server_fixture, spawn_fixture  # noqa: F401  (the fixtures)
 from zenstage.server.service.ros2 import formats, messages
 
 #: REP 2011 hashes from ROS 2 Jazzy (the issue's three)
@@ -280,3 +280,53 @@ def test_a_ros2_node_sees_and_drives_the_robot(server, write_world):
         for x in subs:
             x.undeclare()
         s.close()
+
+
+def test_beside_a_router_and_recorded_as_a_rosbag(server, spawn, tmp_path, write_world):
+    """zenstage connects to a router on 7447's role (rmw_zenohd's) instead of holding it; a
+    ROS 2 peer of that router sees the topics, and ``record --ros2`` through the same router
+    writes a rosbag2 folder that rosbags and mcap-ros2-support both read."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    from rosbags.rosbag2 import Reader
+    from serverfix import ZENSTAGE, free_port
+
+    port = free_port()
+    cfg = zenoh.Config()
+    cfg.insert_json5("mode", '"router"')
+    cfg.insert_json5("listen/endpoints", f'["tcp/127.0.0.1:{port}"]')
+    cfg.insert_json5("scouting/multicast/enabled", "false")
+    router = zenoh.open(cfg)  # what rmw_zenohd is: a plain Zenoh router
+    try:
+        bag = tmp_path / "run_bag"
+        rec = spawn([*ZENSTAGE, "record", "--ros2", "--connect", f"tcp/127.0.0.1:{port}",
+                     "-o", str(bag)])
+        assert rec.wait_line("recording ROS 2 domain 0", WAIT_S), rec.output()
+        srv = server(write_world(WORLD), "--ros2", "--speedup", "10", "--quit-time", "20",
+                     "--connect", f"tcp/127.0.0.1:{port}")
+        assert rec.wait(60) == 0, rec.output()  # it stops at the episode's end by itself
+        assert "ROS 2 topics" in rec.out[-1]
+        assert srv.proc.wait(30) == 0  # free-running: the server quit at quit_time
+    finally:
+        router.close()
+    with Reader(bag) as r:
+        topics = {c.topic: c for c in r.connections}
+        assert {"/r0/odom", "/r0/scan", "/r0/image", "/tf", "/clock"} <= set(topics)
+        assert topics["/r0/odom"].msgtype == "nav_msgs/msg/Odometry"
+        stamps = []
+        for c, t, raw in r.messages(connections=[topics["/r0/odom"]]):
+            msg = TS.deserialize_cdr(raw, c.msgtype)
+            stamps.append((t, msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec))
+    assert len(stamps) > 10
+    assert all(t == s for t, s in stamps)  # each message at the sim time of its step
+    assert stamps[-1][1] == pytest.approx(20e9, abs=0.2e9)
+    mcaps = list(bag.glob("*.mcap"))
+    assert len(mcaps) == 1
+    with open(mcaps[0], "rb") as fh:  # mcap-ros2-support decodes from the schemas alone
+        decoded = make_reader(fh, decoder_factories=[DecoderFactory()]).iter_decoded_messages()
+        seen = {ch.topic: (sc.name, sc.encoding, msg) for sc, ch, _, msg in decoded}
+    name, encoding, odom = seen["/r0/odom"]
+    assert (name, encoding, odom.header.frame_id) == ("nav_msgs/msg/Odometry", "ros2msg", "r0/odom")
+    assert seen["/r0/image"][2].width == 16
+    again = spawn([*ZENSTAGE, "record", "--ros2", "-o", str(bag), "--duration", "1"])
+    assert again.wait(30) == 2 and "already exists" in again.output()

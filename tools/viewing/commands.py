@@ -14,6 +14,18 @@ from ..common import EXIT_USER_ERROR, Command
 
 
 def cmd_record(args: argparse.Namespace) -> int:
+    if args.ros2:
+        from ..commands import ros_domain
+
+        args.ros_domain = ros_domain(args.ros_domain_id)
+        if args.ros_domain is None:
+            return EXIT_USER_ERROR
+    else:
+        try:
+            writable_output(".mcap")(args.output)
+        except argparse.ArgumentTypeError as e:
+            print(f"zenstage record: -o: {e}", file=sys.stderr)
+            return EXIT_USER_ERROR
     from . import recording
 
     return recording.main_record(args)
@@ -39,7 +51,18 @@ def add_record(command: Command) -> None:
     rec.add_argument("--connect", default=wire.endpoint(), help="the server's Zenoh endpoint")
     rec.add_argument("--name", help="only this server's keys (its prefix; none given: all)")
     rec.add_argument(
-        "-o", "--output", type=writable_output(".mcap"), required=True, help="the MCAP to write"
+        "-o", "--output", required=True,
+        help="the MCAP to write (with --ros2: the rosbag2 folder to make, MCAP inside)",
+    )
+    rec.add_argument(
+        "--ros2",
+        action="store_true",
+        help="record the ROS 2 topics of a domain (serve --ros2, and any ROS 2 node's) as a "
+        "rosbag2 folder in MCAP, with ROS 2 schemas",
+    )
+    rec.add_argument(
+        "--ros-domain-id",
+        help="with --ros2: the domain (0-232; none given: $ROS_DOMAIN_ID, else 0)",
     )
     rec.add_argument(
         "--duration",

@@ -42,7 +42,7 @@ class RecordingError(ValueError):
     """A bad file or endpoint: one line for the user."""
 
 
-def _sim_ns(payload: bytes, last: int) -> tuple[int, bool]:
+def payload_sim_ns(payload: bytes, last: int) -> tuple[int, bool]:
     """The sim time (ns) a payload belongs to, and whether it says the episode is done."""
     try:
         msg = wire.unpack(payload)
@@ -110,7 +110,7 @@ def record(
         with lock:
             if state["closed"]:  # a sample that arrives while the file closes
                 return
-            ns, done = _sim_ns(payload, state["sim_ns"])
+            ns, done = payload_sim_ns(payload, state["sim_ns"])
             state["sim_ns"] = ns
             cid = channels.get(key)
             if cid is None:
@@ -253,6 +253,18 @@ def main_record(args: argparse.Namespace) -> int:
     stop = threading.Event()
     signal.signal(signal.SIGINT, lambda *_: stop.set())
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    if args.ros2:
+        from .rosbag import record_ros2
+
+        try:
+            res = record_ros2(args.connect, out, args.ros_domain, args.duration,
+                              args.zenoh_config, stop)
+        except (RecordingError, zconfig.ConfigError) as e:
+            print(f"zenstage record: {e}", file=sys.stderr)
+            return EXIT_USER_ERROR
+        print(f"zenstage record: {out}: {res['messages']} messages on {res['topics']} ROS 2 "
+              f"topics, up to sim time {res['sim_time_s']:.1f} s")
+        return 0
     try:
         res = record(args.connect, out, args.name, args.duration, args.zenoh_config, stop)
     except (RecordingError, zconfig.ConfigError) as e:
