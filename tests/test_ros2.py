@@ -14,6 +14,7 @@ import math
 import threading
 import time
 
+import numpy as np
 import pytest
 import zenoh
 import zenoh.ext as zext
@@ -94,11 +95,12 @@ def test_formats_match_rmw_zenoh():
 
 
 def test_ring_scan_bins_and_no_return():
-    pts = [(0.0, 1.0, False), (math.pi / 2, 2.0, False), (math.pi, 5.0, True)]
-    r = messages.ring_scan(pts, 5.0)
+    r = messages.ring_scan(np.array([0.0, math.pi / 2, math.pi, 0.001, -0.5 * math.pi]),
+                           np.array([1.0, 2.0, 5.0, 3.0, 5.0]),
+                           np.array([False, False, True, False, True]))
     assert len(r) == messages.RING_BINS
-    assert r[180] == 1.0 and r[270] == 2.0 and math.isinf(r[0])
-    assert sum(not math.isnan(x) for x in r) == 3
+    assert r[180] == 1.0 and r[270] == 2.0 and math.isinf(r[0]) and math.isinf(r[90])
+    assert sum(not math.isnan(x) for x in r) == 4  # two points in bin 180: the nearest stays
 
 
 def test_twist_command_rejects_garbage():

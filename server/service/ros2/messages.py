@@ -161,17 +161,15 @@ def twist_command(payload: bytes) -> tuple[float, float, float]:
     return v
 
 
-def ring_scan(points, range_max: float) -> np.ndarray:
+def ring_scan(bearing: np.ndarray, dist: np.ndarray, at_max: np.ndarray) -> np.ndarray:
     """A sensor ring's readings as :data:`RING_BINS` ranges around the robot's centre.
 
-    ``points``: (bearing, distance, at_max) of each sensor's hit point seen from the centre.
-    A bin holds its nearest point; bins with none are NaN; a reading at the sensor's maximum
-    is +inf (no return), unless a real return shares its bin."""
+    Per sensor: the ``bearing`` and ``dist`` of its hit point seen from the centre, and whether
+    its reading is at the sensor's maximum. A bin holds its nearest point; bins with none are
+    NaN; a reading at the maximum is +inf (no return), unless a real return shares its bin."""
     out = np.full(RING_BINS, np.nan, dtype=np.float32)
     width = 2.0 * math.pi / RING_BINS
-    for bearing, dist, at_max in points:
-        b = int(round((math.remainder(bearing, 2 * math.pi) + math.pi) / width)) % RING_BINS
-        v = math.inf if at_max else dist
-        if math.isnan(out[b]) or v < out[b]:
-            out[b] = v
+    b = np.rint(np.remainder(np.asarray(bearing) + math.pi, 2.0 * math.pi) / width)
+    v = np.where(at_max, np.inf, dist).astype(np.float32)
+    np.fmin.at(out, b.astype(np.int64) % RING_BINS, v)  # fmin: NaN loses, the nearest wins
     return out

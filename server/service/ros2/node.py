@@ -71,6 +71,10 @@ class Scan:
     fov: float
     range_min: float
     range_max: float
+    #: each sensor's range maximum (a reading there is no return), and how far off the centre
+    #: the farthest sensor sits (a ring's scan reaches that much beyond range_max)
+    maxima: np.ndarray
+    reach: float
 
 
 @dataclass
@@ -143,7 +147,9 @@ class RosNode:
                     d, self._publisher(f"/{ns}/scan{suffix}", m.LASER_SCAN),
                     f"{ns}/scan{suffix}" if laser else f"{ns}/base_link", poses, laser, s0.fov,
                     min(s.range_min for s in d.model.sensors),
-                    max(s.range_max for s in d.model.sensors)))
+                    max(s.range_max for s in d.model.sensors),
+                    np.array([s.range_max for s in d.model.sensors]),
+                    float(np.max(np.hypot(poses[:, 0], poses[:, 1])))))
             cams = [d for d in devs if d.interface == "camera"]
             for k, d in enumerate(cams):
                 suffix = "" if k == 0 else f"_{k}"
@@ -242,17 +248,13 @@ class RosNode:
             inc = s.fov / (n - 1)
             return m.laser_scan(t, s.frame, -s.fov / 2.0, inc, s.range_min, s.range_max,
                                 r.ranges, r.intensities, scan_time)
-        ranges = np.asarray(r.ranges, dtype=float)
-        sensors = s.device.model.sensors
-        pts = []
-        for (x, y, a), d, sen in zip(s.poses, ranges, sensors, strict=True):
-            if not math.isfinite(d):
-                continue
-            hx, hy = x + d * math.cos(a), y + d * math.sin(a)
-            pts.append((math.atan2(hy, hx), math.hypot(hx, hy), d >= sen.range_max))
+        d = np.asarray(r.ranges, dtype=float)
+        ok = np.isfinite(d)
+        x, y, a = s.poses[ok, 0], s.poses[ok, 1], s.poses[ok, 2]
+        hx, hy = x + d[ok] * np.cos(a), y + d[ok] * np.sin(a)
+        ring = m.ring_scan(np.arctan2(hy, hx), np.hypot(hx, hy), d[ok] >= s.maxima[ok])
         return m.laser_scan(t, s.frame, -math.pi, 2 * math.pi / m.RING_BINS, 0.0,
-                            s.range_max + float(np.max(np.hypot(s.poses[:, 0], s.poses[:, 1]))),
-                            m.ring_scan(pts, s.range_max), [], scan_time)
+                            s.range_max + s.reach, ring, [], scan_time)
 
     def close(self) -> None:
         for x in [*self._listeners, *self._tokens, *(tp.publisher for tp in self.topics)]:
@@ -260,8 +262,15 @@ class RosNode:
                 x.undeclare()
 
     def describe(self) -> list[str]:
-        """What ``zenstage serve`` prints: the node and its topics."""
-        pubs = ", ".join(tp.name for tp in self.topics)
-        subs = ", ".join(f"/{rt.ns}/cmd_vel" for rt in self.robots)
-        return [f"ROS 2 node /{self.opts.node} on domain {self.domain}: publishes {pubs}; "
-                f"subscribes {subs}"]
+        """What ``zenstage serve`` prints: the node, its topics (robot by robot for a few)."""
+        head = f"ROS 2 node /{self.opts.node} on domain {self.domain}"
+        if len(self.robots) > 4:
+            per = sorted({tp.name.split("/", 2)[2] for tp in self.topics if tp.name.count("/") > 1})
+            return [f"{head}: each of {len(self.robots)} robots /<robot>/{{{','.join(per)}}} and "
+                    "/<robot>/cmd_vel (subscribed); /tf, /clock"]
+        lines = [f"{head}: /tf, /clock"]
+        for rt in self.robots:
+            pubs = [rt.odom.name, *(s.topic.name for s in rt.scans),
+                    *(tp.name for _, tp, _, _ in rt.images)]
+            lines.append(f"  {rt.robot}: publishes {', '.join(pubs)}; subscribes /{rt.ns}/cmd_vel")
+        return lines
