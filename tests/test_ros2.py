@@ -284,6 +284,7 @@ def test_a_ros2_node_sees_and_drives_the_robot(server, write_world):
         s.close()
 
 
+@pytest.mark.slow
 def test_beside_a_router_and_recorded_as_a_rosbag(server, spawn, tmp_path, write_world):
     """zenstage connects to a router on 7447's role (rmw_zenohd's) instead of holding it; a
     ROS 2 peer of that router sees the topics, and ``record --ros2`` through the same router
@@ -332,3 +333,43 @@ def test_beside_a_router_and_recorded_as_a_rosbag(server, spawn, tmp_path, write
     assert seen["/r0/image"][2].width == 16
     again = spawn([*ZENSTAGE, "record", "--ros2", "-o", str(bag), "--duration", "1"])
     assert again.wait(30) == 2 and "already exists" in again.output()
+
+
+def test_lockstep_ros_topics_follow_the_native_clock(server, write_world):
+    """``--ros2 --sync``: the clock moves only while a native lockstep client holds it; each of
+    its steps is one odometry sample on ROS 2, stamped with that step's sim time."""
+    from zenstage.proxies import PlayerClient, Position2dProxy
+
+    srv = server(write_world(WORLD), "--ros2", "--sync")
+    s = _peer(srv.endpoint)
+    stamps: list[int] = []
+    lock = threading.Lock()
+
+    def on_odom(sample):
+        msg = TS.deserialize_cdr(sample.payload.to_bytes(), "nav_msgs/msg/Odometry")
+        with lock:
+            stamps.append(msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec)
+
+    sub = s.declare_subscriber(
+        f"0/r0/odom/nav_msgs::msg::dds_::Odometry_/{JAZZY['nav_msgs/msg/Odometry']}", on_odom)
+    clients: list = []
+    try:
+        time.sleep(1.0)
+        with lock:
+            assert stamps == []  # no native client: the clock stands still
+        c = PlayerClient(connect=srv.endpoint, timeout=WAIT_S)
+        c.SetReadTimeout(WAIT_S)
+        Position2dProxy(c)
+        for _ in range(6):
+            c.Read()
+        clients.append(c)
+        # step 0 was published before anyone listened; the client's reads moved it to step 5
+        _wait(lambda: len(stamps) >= 5, "five steps on ROS 2", srv.proc)
+        time.sleep(0.5)  # the client holds the clock at step 5 until its next Read
+        with lock:
+            assert stamps == [k * 100_000_000 for k in range(1, 6)]  # interval_sim 100 ms
+    finally:
+        for c in clients:
+            c.close()
+        sub.undeclare()
+        s.close()
