@@ -66,13 +66,21 @@ def test_formats_match_rmw_zenoh():
     k = formats.parse_data_key(formats.data_key(3, "/a/b/c", odom))
     assert (k.domain, k.topic, k.type_name, k.type_hash) == (3, "/a/b/c", odom.name, odom.hash)
     assert formats.node_token(0, "abc", 0, "zenstage") == "@ros2_lv/0/abc/0/0/NN/%/%/zenstage"
-    tok = formats.entity_token(0, "abc", 0, 4, "MP", "zenstage", "/r0/odom", odom,
-                               formats.qos_string(10))
-    assert tok == ("@ros2_lv/0/abc/0/4/MP/%/%/zenstage/%r0%odom/"
-                   f"nav_msgs::msg::dds_::Odometry_/{odom.hash}/::,10:,:,:,,")
+    tok = formats.entity_token(
+        0, "abc", 0, 4, "MP", "zenstage", "/r0/odom", odom, formats.qos_string(10)
+    )
+    assert tok == (
+        "@ros2_lv/0/abc/0/4/MP/%/%/zenstage/%r0%odom/"
+        f"nav_msgs::msg::dds_::Odometry_/{odom.hash}/::,10:,:,:,,"
+    )
     t = formats.parse_token(tok)
     assert (t.kind, t.topic, t.node, t.namespace, t.qos) == (
-        "MP", "/r0/odom", "zenstage", "/", "::,10:,:,:,,")
+        "MP",
+        "/r0/odom",
+        "zenstage",
+        "/",
+        "::,10:,:,:,,",
+    )
     assert formats.qos_string(42) == "::,:,:,:,,"  # rmw_zenoh's default depth is left out
     assert formats.qos_string(5, best_effort=True) == "2::,5:,:,:,,"
     gid = formats.gid(tok)
@@ -83,7 +91,10 @@ def test_formats_match_rmw_zenoh():
     assert att == want.to_bytes()
     a = formats.parse_attachment(att)
     assert (a.sequence_number, a.source_timestamp, a.source_gid) == (
-        5, 1_700_000_000_000_000_000, gid)
+        5,
+        1_700_000_000_000_000_000,
+        gid,
+    )
     for bad in (b"", att[:-1], att + b"\x00"):
         with pytest.raises(formats.FormatError):
             formats.parse_attachment(bad)
@@ -95,9 +106,11 @@ def test_formats_match_rmw_zenoh():
 
 
 def test_ring_scan_bins_and_no_return():
-    r = messages.ring_scan(np.array([0.0, math.pi / 2, math.pi, 0.001, -0.5 * math.pi]),
-                           np.array([1.0, 2.0, 5.0, 3.0, 5.0]),
-                           np.array([False, False, True, False, True]))
+    r = messages.ring_scan(
+        np.array([0.0, math.pi / 2, math.pi, 0.001, -0.5 * math.pi]),
+        np.array([1.0, 2.0, 5.0, 3.0, 5.0]),
+        np.array([False, False, True, False, True]),
+    )
     assert len(r) == messages.RING_BINS
     assert r[180] == 1.0 and r[270] == 2.0 and math.isinf(r[0]) and math.isinf(r[90])
     assert sum(not math.isnan(x) for x in r) == 4  # two points in bin 180: the nearest stays
@@ -115,7 +128,8 @@ def test_twist_command_rejects_garbage():
 def _twist(vx: float, vy: float, wz: float):
     V = TS.types["geometry_msgs/msg/Vector3"]
     return TS.types["geometry_msgs/msg/Twist"](
-        linear=V(x=vx, y=vy, z=0.0), angular=V(x=0.0, y=0.0, z=wz))
+        linear=V(x=vx, y=vy, z=0.0), angular=V(x=0.0, y=0.0, z=wz)
+    )
 
 
 def _peer(endpoint: str) -> zenoh.Session:
@@ -131,7 +145,8 @@ def _wait(cond, what: str, proc=None) -> None:
     deadline = time.monotonic() + WAIT_S
     while not cond():
         assert time.monotonic() < deadline, f"timed out waiting for {what}" + (
-            f"\n{proc.output()}" if proc else "")
+            f"\n{proc.output()}" if proc else ""
+        )
         time.sleep(0.02)
 
 
@@ -156,13 +171,22 @@ def test_a_ros2_node_sees_and_drives_the_robot(server, write_world):
 
     def on_odom(sample):
         msg = TS.deserialize_cdr(sample.payload.to_bytes(), "nav_msgs/msg/Odometry")
-        seq, ts, gid = zext.z_deserialize(
-            tuple[zext.Int64, zext.Int64, bytes], sample.attachment)
+        seq, ts, gid = zext.z_deserialize(tuple[zext.Int64, zext.Int64, bytes], sample.attachment)
         p = msg.pose.pose
         with lock:
-            odoms.append((msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9,
-                          p.position.x, p.position.y, _yaw(p.orientation), seq, ts, gid,
-                          msg.header.frame_id, msg.child_frame_id))
+            odoms.append(
+                (
+                    msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9,
+                    p.position.x,
+                    p.position.y,
+                    _yaw(p.orientation),
+                    seq,
+                    ts,
+                    gid,
+                    msg.header.frame_id,
+                    msg.child_frame_id,
+                )
+            )
 
     def on_any(sample):
         with lock:
@@ -171,7 +195,8 @@ def test_a_ros2_node_sees_and_drives_the_robot(server, write_world):
     subs = [
         s.liveliness().declare_subscriber(f"@ros2_lv/{DOMAIN}/**", on_token, history=True),
         s.declare_subscriber(
-            f"{DOMAIN}/r0/odom/nav_msgs::msg::dds_::Odometry_/{odom_hash}", on_odom),
+            f"{DOMAIN}/r0/odom/nav_msgs::msg::dds_::Odometry_/{odom_hash}", on_odom
+        ),
         s.declare_subscriber(f"{DOMAIN}/**", on_any),
     ]
     try:
@@ -180,8 +205,11 @@ def test_a_ros2_node_sees_and_drives_the_robot(server, write_world):
             with lock:
                 for t in tokens:
                     c = t.split("/")
-                    if c[0] == "@ros2_lv" and c[1] == str(DOMAIN) and c[5] == kind and (
-                        topic is None or c[9] == topic.replace("/", "%")
+                    if (
+                        c[0] == "@ros2_lv"
+                        and c[1] == str(DOMAIN)
+                        and c[5] == kind
+                        and (topic is None or c[9] == topic.replace("/", "%"))
                     ):
                         return c
             return None
@@ -213,22 +241,30 @@ def test_a_ros2_node_sees_and_drives_the_robot(server, write_world):
                         return v
             return None
 
-        _wait(lambda: keyed("r0/image", "sensor_msgs::msg::dds_::Image_") is not None,
-              "an image", srv.proc)
-        img = TS.deserialize_cdr(keyed("r0/image", "sensor_msgs::msg::dds_::Image_"),
-                                 "sensor_msgs/msg/Image")
+        _wait(
+            lambda: keyed("r0/image", "sensor_msgs::msg::dds_::Image_") is not None,
+            "an image",
+            srv.proc,
+        )
+        img = TS.deserialize_cdr(
+            keyed("r0/image", "sensor_msgs::msg::dds_::Image_"), "sensor_msgs/msg/Image"
+        )
         assert (img.width, img.height, img.encoding, len(img.data)) == (16, 12, "rgb8", 576)
-        scan = TS.deserialize_cdr(keyed("r0/scan", "sensor_msgs::msg::dds_::LaserScan_"),
-                                  "sensor_msgs/msg/LaserScan")
+        scan = TS.deserialize_cdr(
+            keyed("r0/scan", "sensor_msgs::msg::dds_::LaserScan_"), "sensor_msgs/msg/LaserScan"
+        )
         assert len(scan.ranges) == 31 and scan.header.frame_id == "r0/scan"
         assert scan.angle_min == pytest.approx(-math.pi / 2)
         assert scan.ranges[15] == pytest.approx(5.9 - 0.1, abs=0.03)  # the wall ahead
-        tf = TS.deserialize_cdr(keyed("tf", "tf2_msgs::msg::dds_::TFMessage_"),
-                                "tf2_msgs/msg/TFMessage")
+        tf = TS.deserialize_cdr(
+            keyed("tf", "tf2_msgs::msg::dds_::TFMessage_"), "tf2_msgs/msg/TFMessage"
+        )
         assert ("r0/odom", "r0/base_link") in {
-            (t.header.frame_id, t.child_frame_id) for t in tf.transforms}
-        clock = TS.deserialize_cdr(keyed("clock", "rosgraph_msgs::msg::dds_::Clock_"),
-                                   "rosgraph_msgs/msg/Clock")
+            (t.header.frame_id, t.child_frame_id) for t in tf.transforms
+        }
+        clock = TS.deserialize_cdr(
+            keyed("clock", "rosgraph_msgs::msg::dds_::Clock_"), "rosgraph_msgs/msg/Clock"
+        )
         assert clock.clock.sec >= 0
 
         # drive: a Twist with an attachment, as a ROS 2 publisher sends it
@@ -259,8 +295,9 @@ def test_a_ros2_node_sees_and_drives_the_robot(server, write_world):
         garbage_key = cmd_key
         string_hash = JAZZY["std_msgs/msg/String"]
         string_key = f"{DOMAIN}/r0/cmd_vel/std_msgs::msg::dds_::String_/{string_hash}"
-        string = bytes(TS.serialize_cdr(TS.types["std_msgs/msg/String"](data="go"),
-                                        "std_msgs/msg/String"))
+        string = bytes(
+            TS.serialize_cdr(TS.types["std_msgs/msg/String"](data="go"), "std_msgs/msg/String")
+        )
         for _ in range(3):
             s.put(garbage_key, b"\x00\x01\x00\x00\xff")
             s.put(string_key, string, attachment=att)
@@ -302,11 +339,20 @@ def test_beside_a_router_and_recorded_as_a_rosbag(server, spawn, tmp_path, write
     router = zenoh.open(cfg)  # what rmw_zenohd is: a plain Zenoh router
     try:
         bag = tmp_path / "run_bag"
-        rec = spawn([*ZENSTAGE, "record", "--ros2", "--connect", f"tcp/127.0.0.1:{port}",
-                     "-o", str(bag)])
+        rec = spawn(
+            [*ZENSTAGE, "record", "--ros2", "--connect", f"tcp/127.0.0.1:{port}", "-o", str(bag)]
+        )
         assert rec.wait_line("recording ROS 2 domain 0", WAIT_S), rec.output()
-        srv = server(write_world(WORLD), "--ros2", "--speedup", "10", "--quit-time", "20",
-                     "--connect", f"tcp/127.0.0.1:{port}")
+        srv = server(
+            write_world(WORLD),
+            "--ros2",
+            "--speedup",
+            "10",
+            "--quit-time",
+            "20",
+            "--connect",
+            f"tcp/127.0.0.1:{port}",
+        )
         assert rec.wait(60) == 0, rec.output()  # it stops at the episode's end by itself
         assert "ROS 2 topics" in rec.out[-1]
         assert srv.proc.wait(30) == 0  # free-running: the server quit at quit_time
@@ -351,7 +397,8 @@ def test_lockstep_ros_topics_follow_the_native_clock(server, write_world):
             stamps.append(msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec)
 
     sub = s.declare_subscriber(
-        f"0/r0/odom/nav_msgs::msg::dds_::Odometry_/{JAZZY['nav_msgs/msg/Odometry']}", on_odom)
+        f"0/r0/odom/nav_msgs::msg::dds_::Odometry_/{JAZZY['nav_msgs/msg/Odometry']}", on_odom
+    )
     clients: list = []
     try:
         time.sleep(1.0)

@@ -224,8 +224,11 @@ def ros_domain(given: str | None) -> int | None:
 
     from ..server.service.ros2.formats import MAX_DOMAIN_ID
 
-    what, raw = ("--ros-domain-id", given) if given is not None else (
-        "ROS_DOMAIN_ID", os.environ.get("ROS_DOMAIN_ID", "").strip() or "0")
+    what, raw = (
+        ("--ros-domain-id", given)
+        if given is not None
+        else ("ROS_DOMAIN_ID", os.environ.get("ROS_DOMAIN_ID", "").strip() or "0")
+    )
     if raw.isdigit() and int(raw) <= MAX_DOMAIN_ID:
         return int(raw)
     print(f"zenstage: {what} must be an integer 0-{MAX_DOMAIN_ID}, got {raw!r}", file=sys.stderr)

@@ -51,7 +51,9 @@ def add_record(command: Command) -> None:
     rec.add_argument("--connect", default=wire.endpoint(), help="the server's Zenoh endpoint")
     rec.add_argument("--name", help="only this server's keys (its prefix; none given: all)")
     rec.add_argument(
-        "-o", "--output", required=True,
+        "-o",
+        "--output",
+        required=True,
         help="the MCAP to write (with --ros2: the rosbag2 folder to make, MCAP inside)",
     )
     rec.add_argument(

@@ -257,13 +257,16 @@ def main_record(args: argparse.Namespace) -> int:
         from .rosbag import record_ros2
 
         try:
-            res = record_ros2(args.connect, out, args.ros_domain, args.duration,
-                              args.zenoh_config, stop)
+            res = record_ros2(
+                args.connect, out, args.ros_domain, args.duration, args.zenoh_config, stop
+            )
         except (RecordingError, zconfig.ConfigError) as e:
             print(f"zenstage record: {e}", file=sys.stderr)
             return EXIT_USER_ERROR
-        print(f"zenstage record: {out}: {res['messages']} messages on {res['topics']} ROS 2 "
-              f"topics, up to sim time {res['sim_time_s']:.1f} s")
+        print(
+            f"zenstage record: {out}: {res['messages']} messages on {res['topics']} ROS 2 "
+            f"topics, up to sim time {res['sim_time_s']:.1f} s"
+        )
         return 0
     try:
         res = record(args.connect, out, args.name, args.duration, args.zenoh_config, stop)

@@ -129,24 +129,57 @@ def qos_string(depth: int = 10, best_effort: bool = False) -> str:
     return f"{reliability}::,{d}:,:,:,,"
 
 
-def node_token(domain: int, zid: str, nid: int, node: str, namespace: str = "/",
-               enclave: str = "/") -> str:
+def node_token(
+    domain: int, zid: str, nid: int, node: str, namespace: str = "/", enclave: str = "/"
+) -> str:
     """A node's liveliness token."""
     return "/".join(
-        [ADMIN_SPACE, str(check_domain(domain)), zid, str(nid), str(nid), NODE,
-         mangle(enclave), mangle(namespace), mangle(node)]
+        [
+            ADMIN_SPACE,
+            str(check_domain(domain)),
+            zid,
+            str(nid),
+            str(nid),
+            NODE,
+            mangle(enclave),
+            mangle(namespace),
+            mangle(node),
+        ]
     )
 
 
-def entity_token(domain: int, zid: str, nid: int, eid: int, kind: str, node: str, topic: str,
-                 t: RosType, qos: str, namespace: str = "/", enclave: str = "/") -> str:
+def entity_token(
+    domain: int,
+    zid: str,
+    nid: int,
+    eid: int,
+    kind: str,
+    node: str,
+    topic: str,
+    t: RosType,
+    qos: str,
+    namespace: str = "/",
+    enclave: str = "/",
+) -> str:
     """A publisher's (``MP``) or subscription's (``MS``) liveliness token."""
     if kind not in (PUBLISHER, SUBSCRIPTION):
         raise FormatError(f"entity kind {kind!r}: expected {PUBLISHER} or {SUBSCRIPTION}")
     return "/".join(
-        [ADMIN_SPACE, str(check_domain(domain)), zid, str(nid), str(eid), kind,
-         mangle(enclave), mangle(namespace), mangle(node), mangle(check_topic(topic)), t.dds,
-         t.hash, qos]
+        [
+            ADMIN_SPACE,
+            str(check_domain(domain)),
+            zid,
+            str(nid),
+            str(eid),
+            kind,
+            mangle(enclave),
+            mangle(namespace),
+            mangle(node),
+            mangle(check_topic(topic)),
+            t.dds,
+            t.hash,
+            qos,
+        ]
     )
 
 
@@ -173,12 +206,25 @@ def parse_token(key: str) -> Token:
         raise FormatError(f"token {key!r}: expected {ADMIN_SPACE}/<domain>/<zid>/<nid>/<id>/...")
     kind = c[5]
     if kind == NODE:
-        return Token(int(c[1]), c[2], c[3], c[4], kind, demangle(c[6]), demangle(c[7]),
-                     demangle(c[8]))
+        return Token(
+            int(c[1]), c[2], c[3], c[4], kind, demangle(c[6]), demangle(c[7]), demangle(c[8])
+        )
     if len(c) != 13:
         raise FormatError(f"token {key!r}: a {kind} token has 13 chunks, this one {len(c)}")
-    return Token(int(c[1]), c[2], c[3], c[4], kind, demangle(c[6]), demangle(c[7]),
-                 demangle(c[8]), demangle(c[9]), c[10], c[11], c[12])
+    return Token(
+        int(c[1]),
+        c[2],
+        c[3],
+        c[4],
+        kind,
+        demangle(c[6]),
+        demangle(c[7]),
+        demangle(c[8]),
+        demangle(c[9]),
+        c[10],
+        c[11],
+        c[12],
+    )
 
 
 def gid(token: str) -> bytes:

@@ -89,8 +89,9 @@ def odometry(sim_time: float, frame: str, child: str, pose, vel) -> bytes:
         position=T["geometry_msgs/msg/Point"](x=float(pose[0]), y=float(pose[1]), z=0.0),
         orientation=_quaternion(float(pose[2])),
     )
-    tw = T["geometry_msgs/msg/Twist"](linear=_vector(vel[0], vel[1], 0.0),
-                                      angular=_vector(0.0, 0.0, vel[2]))
+    tw = T["geometry_msgs/msg/Twist"](
+        linear=_vector(vel[0], vel[1], 0.0), angular=_vector(0.0, 0.0, vel[2])
+    )
     msg = T[ODOMETRY](
         header=_header(sim_time, frame),
         child_frame_id=child,
@@ -100,8 +101,17 @@ def odometry(sim_time: float, frame: str, child: str, pose, vel) -> bytes:
     return serialize(msg, ODOMETRY)
 
 
-def laser_scan(sim_time: float, frame: str, angle_min: float, angle_increment: float,
-               range_min: float, range_max: float, ranges, intensities, scan_time: float) -> bytes:
+def laser_scan(
+    sim_time: float,
+    frame: str,
+    angle_min: float,
+    angle_increment: float,
+    range_min: float,
+    range_max: float,
+    ranges,
+    intensities,
+    scan_time: float,
+) -> bytes:
     n = len(ranges)
     msg = _t()[LASER_SCAN](
         header=_header(sim_time, frame),
@@ -120,8 +130,12 @@ def laser_scan(sim_time: float, frame: str, angle_min: float, angle_increment: f
 
 def image_rgb8(sim_time: float, frame: str, width: int, height: int, data: bytes) -> bytes:
     msg = _t()[IMAGE](
-        header=_header(sim_time, frame), height=int(height), width=int(width),
-        encoding="rgb8", is_bigendian=0, step=3 * int(width),
+        header=_header(sim_time, frame),
+        height=int(height),
+        width=int(width),
+        encoding="rgb8",
+        is_bigendian=0,
+        step=3 * int(width),
         data=np.frombuffer(data, dtype=np.uint8),
     )
     return serialize(msg, IMAGE)
@@ -132,7 +146,8 @@ def transforms(sim_time: float, frames) -> bytes:
     T = _t()
     out = [
         T["geometry_msgs/msg/TransformStamped"](
-            header=_header(sim_time, parent), child_frame_id=child,
+            header=_header(sim_time, parent),
+            child_frame_id=child,
             transform=T["geometry_msgs/msg/Transform"](
                 translation=_vector(p[0], p[1], 0.0), rotation=_quaternion(float(p[2]))
             ),

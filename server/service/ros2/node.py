@@ -94,8 +94,9 @@ def ros_name(robot: str) -> str:
     return name if name and not name[0].isdigit() else "_" + name
 
 
-def open_node(session: zenoh.Session, dev, lock, drop: Callable[[str, str], None],
-              opts: Ros2Options) -> RosNode:
+def open_node(
+    session: zenoh.Session, dev, lock, drop: Callable[[str, str], None], opts: Ros2Options
+) -> RosNode:
     """A RosNode; ValueError (one line) if the ros2 extra is missing or a name cannot be one."""
     try:
         return RosNode(session, dev, lock, drop, opts)
@@ -108,15 +109,17 @@ def open_node(session: zenoh.Session, dev, lock, drop: Callable[[str, str], None
 class RosNode:
     """The ROS 2 face of a DeviceServer on ``session``; :meth:`publish` runs under ``lock``."""
 
-    def __init__(self, session: zenoh.Session, dev, lock, drop: Callable[[str, str], None],
-                 opts: Ros2Options) -> None:
+    def __init__(
+        self, session: zenoh.Session, dev, lock, drop: Callable[[str, str], None], opts: Ros2Options
+    ) -> None:
         self.session, self.dev, self.lock, self.drop = session, dev, lock, drop
         self.opts = opts
         self.domain = f.check_domain(opts.domain)
         self.zid = str(session.info.zid())
         self._next_id = 1  # entity ids after the node's own (0)
-        self._tokens = [session.liveliness().declare_token(
-            f.node_token(self.domain, self.zid, 0, opts.node))]
+        self._tokens = [
+            session.liveliness().declare_token(f.node_token(self.domain, self.zid, 0, opts.node))
+        ]
         self._listeners = []
         self.topics: list[Topic] = []
         self.robots: list[RobotTopics] = []
@@ -125,9 +128,7 @@ class RosNode:
         for robot, devs in dev.by_robot.items():
             ns = ros_name(robot)
             if ns in seen:
-                raise ValueError(
-                    f'robots "{seen[ns]}" and "{robot}" are both /{ns} as ROS 2 names'
-                )
+                raise ValueError(f'robots "{seen[ns]}" and "{robot}" are both /{ns} as ROS 2 names')
             seen[ns] = robot
             base = next(d for d in devs if d.interface == "position2d")
             rt = RobotTopics(robot, ns, base, self._publisher(f"/{ns}/odom", m.ODOMETRY))
@@ -138,24 +139,41 @@ class RosNode:
                     continue  # raw values of a lookup table (the e-puck's IR) are not metres
                 rel = position2d.in_frame(rpose, w.global_pose(d.model))
                 poses = np.array(
-                    [geometry.compose(rel, (s.pose[0], s.pose[1], s.pose[3]))
-                     for s in d.model.sensors], dtype=float)
+                    [
+                        geometry.compose(rel, (s.pose[0], s.pose[1], s.pose[3]))
+                        for s in d.model.sensors
+                    ],
+                    dtype=float,
+                )
                 laser = len(d.model.sensors) == 1 and d.model.sensors[0].samples > 1
                 suffix = "" if k == 0 else f"_{k}"
                 s0 = d.model.sensors[0]
-                rt.scans.append(Scan(
-                    d, self._publisher(f"/{ns}/scan{suffix}", m.LASER_SCAN),
-                    f"{ns}/scan{suffix}" if laser else f"{ns}/base_link", poses, laser, s0.fov,
-                    min(s.range_min for s in d.model.sensors),
-                    max(s.range_max for s in d.model.sensors),
-                    np.array([s.range_max for s in d.model.sensors]),
-                    float(np.max(np.hypot(poses[:, 0], poses[:, 1])))))
+                rt.scans.append(
+                    Scan(
+                        d,
+                        self._publisher(f"/{ns}/scan{suffix}", m.LASER_SCAN),
+                        f"{ns}/scan{suffix}" if laser else f"{ns}/base_link",
+                        poses,
+                        laser,
+                        s0.fov,
+                        min(s.range_min for s in d.model.sensors),
+                        max(s.range_max for s in d.model.sensors),
+                        np.array([s.range_max for s in d.model.sensors]),
+                        float(np.max(np.hypot(poses[:, 0], poses[:, 1]))),
+                    )
+                )
             cams = [d for d in devs if d.interface == "camera"]
             for k, d in enumerate(cams):
                 suffix = "" if k == 0 else f"_{k}"
                 rel = position2d.in_frame(rpose, w.global_pose(d.model))
-                rt.images.append((d, self._publisher(f"/{ns}/image{suffix}", m.IMAGE),
-                                  f"{ns}/camera{suffix}", rel))
+                rt.images.append(
+                    (
+                        d,
+                        self._publisher(f"/{ns}/image{suffix}", m.IMAGE),
+                        f"{ns}/camera{suffix}",
+                        rel,
+                    )
+                )
             self._subscription(f"/{ns}/cmd_vel", m.TWIST, robot)
             self.robots.append(rt)
         self.tf = self._publisher("/tf", m.TF)
@@ -163,8 +181,17 @@ class RosNode:
 
     # -- entities ---------------------------------------------------------------------------
     def _entity(self, kind: str, topic: str, t: f.RosType) -> str:
-        token = f.entity_token(self.domain, self.zid, 0, self._next_id, kind, self.opts.node,
-                               topic, t, f.qos_string(DEPTH))
+        token = f.entity_token(
+            self.domain,
+            self.zid,
+            0,
+            self._next_id,
+            kind,
+            self.opts.node,
+            topic,
+            t,
+            f.qos_string(DEPTH),
+        )
         self._next_id += 1
         self._tokens.append(self.session.liveliness().declare_token(token))
         return token
@@ -189,8 +216,9 @@ class RosNode:
         self._entity(f.SUBSCRIPTION, topic, t)
         # any type and hash: a sample of the wrong type is dropped with a warning, not unheard
         key = f"{self.domain}/{topic.strip('/')}/*/*"
-        self._listeners.append(self.session.declare_subscriber(
-            key, lambda s: self._on_cmd_vel(s, robot, t)))
+        self._listeners.append(
+            self.session.declare_subscriber(key, lambda s: self._on_cmd_vel(s, robot, t))
+        )
 
     # -- input ------------------------------------------------------------------------------
     def _on_cmd_vel(self, sample: zenoh.Sample, robot: str, want: f.RosType) -> None:
@@ -220,14 +248,17 @@ class RosNode:
             if want_tf or rt.odom.matching:
                 data = position2d.data(self.dev, rt.base)
                 if rt.odom.matching:
-                    rt.odom.put(m.odometry(t, f"{rt.ns}/odom", f"{rt.ns}/base_link",
-                                           data["pos"], data["vel"]))
+                    rt.odom.put(
+                        m.odometry(
+                            t, f"{rt.ns}/odom", f"{rt.ns}/base_link", data["pos"], data["vel"]
+                        )
+                    )
                 if want_tf:
                     frames.append((f"{rt.ns}/odom", f"{rt.ns}/base_link", data["pos"]))
-                    frames += [(f"{rt.ns}/base_link", s.frame, s.poses[0])
-                               for s in rt.scans if s.laser]
-                    frames += [(f"{rt.ns}/base_link", frame, rel)
-                               for _, _, frame, rel in rt.images]
+                    frames += [
+                        (f"{rt.ns}/base_link", s.frame, s.poses[0]) for s in rt.scans if s.laser
+                    ]
+                    frames += [(f"{rt.ns}/base_link", frame, rel) for _, _, frame, rel in rt.images]
             for s in rt.scans:
                 if s.topic.matching:
                     s.topic.put(self._scan(t, s, w))
@@ -235,8 +266,11 @@ class RosNode:
                 if topic.matching:
                     img = w.reading(d.model)
                     h, wd = img.shape[:2]
-                    topic.put(m.image_rgb8(t, frame, wd, h,
-                                           np.ascontiguousarray(img, dtype=np.uint8).tobytes()))
+                    topic.put(
+                        m.image_rgb8(
+                            t, frame, wd, h, np.ascontiguousarray(img, dtype=np.uint8).tobytes()
+                        )
+                    )
         if want_tf:
             self.tf.put(m.transforms(t, frames))
 
@@ -246,15 +280,33 @@ class RosNode:
         if s.laser:
             n = len(r.ranges)
             inc = s.fov / (n - 1)
-            return m.laser_scan(t, s.frame, -s.fov / 2.0, inc, s.range_min, s.range_max,
-                                r.ranges, r.intensities, scan_time)
+            return m.laser_scan(
+                t,
+                s.frame,
+                -s.fov / 2.0,
+                inc,
+                s.range_min,
+                s.range_max,
+                r.ranges,
+                r.intensities,
+                scan_time,
+            )
         d = np.asarray(r.ranges, dtype=float)
         ok = np.isfinite(d)
         x, y, a = s.poses[ok, 0], s.poses[ok, 1], s.poses[ok, 2]
         hx, hy = x + d[ok] * np.cos(a), y + d[ok] * np.sin(a)
         ring = m.ring_scan(np.arctan2(hy, hx), np.hypot(hx, hy), d[ok] >= s.maxima[ok])
-        return m.laser_scan(t, s.frame, -math.pi, 2 * math.pi / m.RING_BINS, 0.0,
-                            s.range_max + s.reach, ring, [], scan_time)
+        return m.laser_scan(
+            t,
+            s.frame,
+            -math.pi,
+            2 * math.pi / m.RING_BINS,
+            0.0,
+            s.range_max + s.reach,
+            ring,
+            [],
+            scan_time,
+        )
 
     def close(self) -> None:
         for x in [*self._listeners, *self._tokens, *(tp.publisher for tp in self.topics)]:
@@ -266,11 +318,16 @@ class RosNode:
         head = f"ROS 2 node /{self.opts.node} on domain {self.domain}"
         if len(self.robots) > 4:
             per = sorted({tp.name.split("/", 2)[2] for tp in self.topics if tp.name.count("/") > 1})
-            return [f"{head}: each of {len(self.robots)} robots /<robot>/{{{','.join(per)}}} and "
-                    "/<robot>/cmd_vel (subscribed); /tf, /clock"]
+            return [
+                f"{head}: each of {len(self.robots)} robots /<robot>/{{{','.join(per)}}} and "
+                "/<robot>/cmd_vel (subscribed); /tf, /clock"
+            ]
         lines = [f"{head}: /tf, /clock"]
         for rt in self.robots:
-            pubs = [rt.odom.name, *(s.topic.name for s in rt.scans),
-                    *(tp.name for _, tp, _, _ in rt.images)]
+            pubs = [
+                rt.odom.name,
+                *(s.topic.name for s in rt.scans),
+                *(tp.name for _, tp, _, _ in rt.images),
+            ]
             lines.append(f"  {rt.robot}: publishes {', '.join(pubs)}; subscribes /{rt.ns}/cmd_vel")
         return lines
