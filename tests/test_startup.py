@@ -22,6 +22,8 @@ HEAVY = (
     "zenoh",
     "msgspec",  # the wire: only commands that talk over Zenoh
     "tqdm",  # the progress line: only when one is drawn
+    "rosbags",  # ROS 2's messages: only serve --ros2 and record --ros2
+    "xxhash",
 )
 
 

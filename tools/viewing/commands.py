@@ -20,12 +20,14 @@ def cmd_record(args: argparse.Namespace) -> int:
         args.ros_domain = ros_domain(args.ros_domain_id)
         if args.ros_domain is None:
             return EXIT_USER_ERROR
-    else:
-        try:
-            writable_output(".mcap")(args.output)
-        except argparse.ArgumentTypeError as e:
-            print(f"zenstage record: -o: {e}", file=sys.stderr)
-            return EXIT_USER_ERROR
+        from . import rosbag
+
+        return rosbag.main_record_ros2(args)
+    try:
+        writable_output(".mcap")(args.output)
+    except argparse.ArgumentTypeError as e:
+        print(f"zenstage record: -o/--output {e}", file=sys.stderr)
+        return EXIT_USER_ERROR
     from . import recording
 
     return recording.main_record(args)

@@ -253,21 +253,6 @@ def main_record(args: argparse.Namespace) -> int:
     stop = threading.Event()
     signal.signal(signal.SIGINT, lambda *_: stop.set())
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
-    if args.ros2:
-        from .rosbag import record_ros2
-
-        try:
-            res = record_ros2(
-                args.connect, out, args.ros_domain, args.duration, args.zenoh_config, stop
-            )
-        except (RecordingError, zconfig.ConfigError) as e:
-            print(f"zenstage record: {e}", file=sys.stderr)
-            return EXIT_USER_ERROR
-        print(
-            f"zenstage record: {out}: {res['messages']} messages on {res['topics']} ROS 2 "
-            f"topics, up to sim time {res['sim_time_s']:.1f} s"
-        )
-        return 0
     try:
         res = record(args.connect, out, args.name, args.duration, args.zenoh_config, stop)
     except (RecordingError, zconfig.ConfigError) as e:

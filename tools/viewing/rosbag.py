@@ -16,10 +16,14 @@ always closes the bag.
 
 from __future__ import annotations
 
+import argparse
+import signal
+import sys
 import threading
 import time
 from pathlib import Path
 
+from ...client.exitcodes import EXIT_USER_ERROR
 from ...proxies import wire, zconfig
 from ...server.service.ros2 import formats, messages
 from .recording import RecordingError, payload_sim_ns
@@ -133,3 +137,25 @@ def record_ros2(
             writer.close()
         session.close()
     return {**counts, "sim_time_s": state["sim_ns"] / NS}
+
+
+def main_record_ros2(args: argparse.Namespace) -> int:
+    out = Path(args.output)
+    if not out.parent.exists():
+        print(f"zenstage record: -o {out}: no such directory {out.parent}", file=sys.stderr)
+        return EXIT_USER_ERROR
+    stop = threading.Event()
+    signal.signal(signal.SIGINT, lambda *_: stop.set())
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    try:
+        res = record_ros2(
+            args.connect, out, args.ros_domain, args.duration, args.zenoh_config, stop
+        )
+    except (RecordingError, zconfig.ConfigError) as e:
+        print(f"zenstage record: {e}", file=sys.stderr)
+        return EXIT_USER_ERROR
+    print(
+        f"zenstage record: {out}: {res['messages']} messages on {res['topics']} ROS 2 "
+        f"topics, up to sim time {res['sim_time_s']:.1f} s"
+    )
+    return 0
