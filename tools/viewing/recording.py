@@ -24,6 +24,7 @@ import signal
 import sys
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 from ...client.exitcodes import EXIT_INTERRUPTED, EXIT_USER_ERROR
@@ -54,6 +55,42 @@ def payload_sim_ns(payload: bytes, last: int) -> tuple[int, bool]:
     return ns, bool(clock.get("done", False))
 
 
+def open_session(cfg, connect: str, timeout: float):
+    """A Zenoh session to ``connect``, retried for ``timeout`` s (a server that is still
+    starting); RecordingError (one line) after that."""
+    import zenoh
+
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            return zenoh.open(cfg)
+        except Exception as e:
+            if time.monotonic() >= deadline:
+                why = str(e).split(" at /")[0].strip()
+                if "Unable to connect" in why:
+                    why = f"nothing answered in {timeout:g} s; is zenstage serve running there?"
+                raise RecordingError(f"cannot connect to {connect} ({why})") from None
+            time.sleep(0.1)
+
+
+def run_until(stop: threading.Event, duration: float | None, done: Callable[[], bool]) -> None:
+    """Wait until ``stop`` is set, ``duration`` s of wall time have passed or ``done()``."""
+    t0 = time.monotonic()
+    while not stop.wait(0.05):
+        if duration is not None and time.monotonic() - t0 >= duration:
+            return
+        if done():
+            return
+
+
+def stop_on_signals() -> threading.Event:
+    """An event that Ctrl-C or SIGTERM sets (a recorder then closes its file properly)."""
+    stop = threading.Event()
+    signal.signal(signal.SIGINT, lambda *_: stop.set())
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    return stop
+
+
 def _scene(session, prefix: str | None) -> bytes | None:
     """The server's scene (walls, goals, outlines) as it answers ``sim/req/scene``, if it does."""
     key = wire.sim_request_key(prefix or "*", wire.SIM_SCENE)
@@ -76,7 +113,6 @@ def record(
     """Record every sample under ``prefix`` (all if None) into ``out``; returns counts.
 
     Connecting is retried for ``timeout`` s, so a recorder may start before its server."""
-    import zenoh
     from mcap.writer import CompressionType, Writer
 
     zconfig.check_endpoint(connect)
@@ -86,18 +122,7 @@ def record(
     channels: dict[str, int] = {}
     counts = {"messages": 0, "channels": 0}
     state = {"sim_ns": 0, "done": False, "closed": False}
-    deadline = time.monotonic() + timeout
-    while True:  # a server (or a replay) that is still starting: try until the deadline
-        try:
-            session = zenoh.open(cfg)
-            break
-        except Exception as e:
-            if time.monotonic() >= deadline:
-                why = str(e).split(" at /")[0].strip()
-                if "Unable to connect" in why:
-                    why = f"nothing answered in {timeout:g} s; is zenstage serve running there?"
-                raise RecordingError(f"cannot connect to {connect} ({why})") from None
-            time.sleep(0.1)
+    session = open_session(cfg, connect, timeout)
     fh = open(out, "wb")  # noqa: SIM115 (closed in finally, after the subscriber)
     # unchunked: each message is on disk as it comes, so a recording cut short by a crash
     # keeps everything before the cut (read() says where it ends)
@@ -130,13 +155,8 @@ def record(
             writer.add_attachment(now, now, SCENE_ATTACHMENT, ENCODING, scene)
     if ready is not None:
         ready.set()
-    t0 = time.monotonic()
     try:
-        while not stop.wait(0.05):
-            if duration is not None and time.monotonic() - t0 >= duration:
-                break
-            if state["done"]:
-                break
+        run_until(stop, duration, lambda: state["done"])
     finally:
         sub.undeclare()
         with lock:
@@ -247,21 +267,26 @@ def replay(
 
 def main_record(args: argparse.Namespace) -> int:
     out = Path(args.output)
+    return run_recorder(
+        out,
+        lambda stop: record(args.connect, out, args.name, args.duration, args.zenoh_config, stop),
+        lambda res: f"{res['messages']} messages on {res['channels']} keys",
+    )
+
+
+def run_recorder(
+    out: Path, recorder: Callable[[threading.Event], dict], what: Callable[[dict], str]
+) -> int:
+    """A recording command: ``recorder(stop)`` until Ctrl-C or its end, then one line."""
     if not out.parent.exists():
         print(f"zenstage record: -o {out}: no such directory {out.parent}", file=sys.stderr)
         return EXIT_USER_ERROR
-    stop = threading.Event()
-    signal.signal(signal.SIGINT, lambda *_: stop.set())
-    signal.signal(signal.SIGTERM, lambda *_: stop.set())
     try:
-        res = record(args.connect, out, args.name, args.duration, args.zenoh_config, stop)
+        res = recorder(stop_on_signals())
     except (RecordingError, zconfig.ConfigError) as e:
         print(f"zenstage record: {e}", file=sys.stderr)
         return EXIT_USER_ERROR
-    print(
-        f"zenstage record: {out}: {res['messages']} messages on {res['channels']} keys, "
-        f"up to sim time {res['sim_time_s']:.1f} s"
-    )
+    print(f"zenstage record: {out}: {what(res)}, up to sim time {res['sim_time_s']:.1f} s")
     return 0
 
 

@@ -17,16 +17,12 @@ always closes the bag.
 from __future__ import annotations
 
 import argparse
-import signal
-import sys
 import threading
-import time
 from pathlib import Path
 
-from ...client.exitcodes import EXIT_USER_ERROR
 from ...proxies import wire, zconfig
 from ...server.service.ros2 import formats, messages
-from .recording import RecordingError, payload_sim_ns
+from .recording import RecordingError, open_session, payload_sim_ns, run_recorder, run_until
 
 NS = 1_000_000_000
 
@@ -43,7 +39,6 @@ def record_ros2(
     log=print,
 ) -> dict:
     """Record domain ``domain``'s ROS 2 topics into the rosbag2 folder ``out``; returns counts."""
-    import zenoh
     from rosbags.rosbag2 import Writer
     from rosbags.rosbag2.enums import StoragePlugin
 
@@ -58,16 +53,7 @@ def record_ros2(
     skipped: set[str] = set()
     counts = {"messages": 0, "topics": 0}
     state = {"sim_ns": 0, "done": False, "closed": False}
-    deadline = time.monotonic() + timeout
-    while True:
-        try:
-            session = zenoh.open(cfg)
-            break
-        except Exception as e:
-            if time.monotonic() >= deadline:
-                why = str(e).split(" at /")[0].strip()
-                raise RecordingError(f"cannot connect to {connect} ({why})") from None
-            time.sleep(0.1)
+    session = open_session(cfg, connect, timeout)
     writer = Writer(out, version=Writer.VERSION_LATEST, storage_plugin=StoragePlugin.MCAP)
     writer.open()
     clock_type = messages.ros_type(messages.CLOCK)
@@ -122,13 +108,8 @@ def record_ros2(
     log(f"zenstage record: recording ROS 2 domain {domain} from {connect} into {out}", flush=True)
     if ready is not None:
         ready.set()
-    t0 = time.monotonic()
     try:
-        while not stop.wait(0.05):
-            if duration is not None and time.monotonic() - t0 >= duration:
-                break
-            if state["done"]:
-                break
+        run_until(stop, duration, lambda: state["done"])
     finally:
         for s in subs:
             s.undeclare()
@@ -141,21 +122,10 @@ def record_ros2(
 
 def main_record_ros2(args: argparse.Namespace) -> int:
     out = Path(args.output)
-    if not out.parent.exists():
-        print(f"zenstage record: -o {out}: no such directory {out.parent}", file=sys.stderr)
-        return EXIT_USER_ERROR
-    stop = threading.Event()
-    signal.signal(signal.SIGINT, lambda *_: stop.set())
-    signal.signal(signal.SIGTERM, lambda *_: stop.set())
-    try:
-        res = record_ros2(
+    return run_recorder(
+        out,
+        lambda stop: record_ros2(
             args.connect, out, args.ros_domain, args.duration, args.zenoh_config, stop
-        )
-    except (RecordingError, zconfig.ConfigError) as e:
-        print(f"zenstage record: {e}", file=sys.stderr)
-        return EXIT_USER_ERROR
-    print(
-        f"zenstage record: {out}: {res['messages']} messages on {res['topics']} ROS 2 "
-        f"topics, up to sim time {res['sim_time_s']:.1f} s"
+        ),
+        lambda res: f"{res['messages']} messages on {res['topics']} ROS 2 topics",
     )
-    return 0

@@ -129,23 +129,26 @@ def qos_string(depth: int = 10, best_effort: bool = False) -> str:
     return f"{reliability}::,{d}:,:,:,,"
 
 
+def _token(
+    domain: int,
+    zid: str,
+    nid: int,
+    eid: int,
+    kind: str,
+    node: str,
+    namespace: str,
+    enclave: str,
+    *topic: str,
+) -> str:
+    head = [ADMIN_SPACE, str(check_domain(domain)), zid, str(nid), str(eid), kind]
+    return "/".join([*head, mangle(enclave), mangle(namespace), mangle(node), *topic])
+
+
 def node_token(
     domain: int, zid: str, nid: int, node: str, namespace: str = "/", enclave: str = "/"
 ) -> str:
-    """A node's liveliness token."""
-    return "/".join(
-        [
-            ADMIN_SPACE,
-            str(check_domain(domain)),
-            zid,
-            str(nid),
-            str(nid),
-            NODE,
-            mangle(enclave),
-            mangle(namespace),
-            mangle(node),
-        ]
-    )
+    """A node's liveliness token (its entity id is its node id)."""
+    return _token(domain, zid, nid, nid, NODE, node, namespace, enclave)
 
 
 def entity_token(
@@ -164,23 +167,8 @@ def entity_token(
     """A publisher's (``MP``) or subscription's (``MS``) liveliness token."""
     if kind not in (PUBLISHER, SUBSCRIPTION):
         raise FormatError(f"entity kind {kind!r}: expected {PUBLISHER} or {SUBSCRIPTION}")
-    return "/".join(
-        [
-            ADMIN_SPACE,
-            str(check_domain(domain)),
-            zid,
-            str(nid),
-            str(eid),
-            kind,
-            mangle(enclave),
-            mangle(namespace),
-            mangle(node),
-            mangle(check_topic(topic)),
-            t.dds,
-            t.hash,
-            qos,
-        ]
-    )
+    topic_chunks = (mangle(check_topic(topic)), t.dds, t.hash, qos)
+    return _token(domain, zid, nid, eid, kind, node, namespace, enclave, *topic_chunks)
 
 
 @dataclass(frozen=True)
