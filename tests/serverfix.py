@@ -11,6 +11,8 @@ any other helper process the same way. Every wait here has a timeout, so nothing
 from __future__ import annotations
 
 import contextlib
+import os
+import signal
 import socket
 import subprocess
 import sys
@@ -26,8 +28,11 @@ ZENSTAGE = [sys.executable, "-m", "zenstage.tools.cli"]
 READY_LINE = "zenstage serve: ready"
 #: Chosen: a server loads its world and opens Zenoh in about a second; allow for a busy CI box.
 READY_TIMEOUT = 30.0
-#: Chosen: how long a stopped process gets to exit before SIGKILL, and to be reaped after it.
+#: Chosen: how long a stopped process gets to exit before SIGKILL, and to be reaped after it;
+#: also how long a paused one gets to have stopped every thread.
 STOP_TIMEOUT = 5.0
+#: A thread's states (``/proc/PID/task/TID/stat``) that run no code: stopped, traced, dead.
+NOT_RUNNING = "tTZX"
 
 
 def free_port() -> int:
@@ -94,6 +99,39 @@ class Proc:
         for t in self._readers:
             t.join(STOP_TIMEOUT)
         return rc
+
+    def thread_states(self) -> str:
+        """Each thread's state letter (Linux's ``/proc``), as ``ps`` shows it: R, S, T..."""
+        states = []
+        for tid in os.listdir(f"/proc/{self.pid}/task"):
+            try:
+                with open(f"/proc/{self.pid}/task/{tid}/stat") as f:
+                    stat = f.read()
+            except OSError:  # the thread ended meanwhile
+                continue
+            states.append(stat[stat.rindex(")") + 2])  # the name, in parentheses, may hold ") "
+        return "".join(states)
+
+    def pause(self) -> None:
+        """SIGSTOP, returning only once every thread of the process has stopped.
+
+        ``kill`` returns before that: Linux hands a process's SIGSTOP to one thread, which stops
+        the others when it next runs, and on a busy machine that can take long enough for the
+        others (Zenoh's, the server's query handlers) to answer a query sent meanwhile (a
+        query sent as ``kill`` returned was answered 9 times in 30 beside one busy loop)."""
+        os.kill(self.pid, signal.SIGSTOP)
+        deadline = time.monotonic() + STOP_TIMEOUT
+        while not all(s in NOT_RUNNING for s in self.thread_states()):
+            if time.monotonic() > deadline:
+                raise RuntimeError(
+                    f"{self.argv[:4]} not stopped {STOP_TIMEOUT:g} s after SIGSTOP "
+                    f"(threads: {self.thread_states()})"
+                )
+            time.sleep(0.001)
+
+    def resume(self) -> None:
+        """SIGCONT: a paused process runs again."""
+        os.kill(self.pid, signal.SIGCONT)
 
     def kill9(self) -> None:
         with contextlib.suppress(ProcessLookupError):

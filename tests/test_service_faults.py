@@ -5,9 +5,8 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import random
-import signal
+import sys
 import threading
 import time
 
@@ -15,7 +14,14 @@ import pytest
 import zenoh
 from conftest import STAGE_WORLDS, WORLDS, run_cli
 from fuzzpayloads import GET_KEYS, PUT_KEYS, check_reply, fuzz_payload, ready_payload
-from serverfix import ZENSTAGE, free_port, server_fixture, spawn_fixture  # noqa: F401
+from serverfix import (  # noqa: F401
+    NOT_RUNNING,
+    STOP_TIMEOUT,
+    ZENSTAGE,
+    free_port,
+    server_fixture,
+    spawn_fixture,
+)
 from zenstage.proxies import (
     PlayerClient,
     PlayerError,
@@ -170,6 +176,36 @@ def test_kill9_lockstep_client_is_dropped(server, spawn):
     assert dropped_after < DROP_BOUND
 
 
+#: A process of threads that wake every millisecond, and a main thread that waits.
+WAKING_THREADS = """
+import threading, time
+def wake():
+    while True:
+        time.sleep(0.001)
+for _ in range(4):
+    threading.Thread(target=wake, daemon=True).start()
+print("ready", flush=True)
+threading.Event().wait()
+"""
+
+
+def test_pause_stops_every_thread(spawn):
+    # kill(SIGSTOP) returns before a process with threads has stopped (one thread takes the
+    # signal and stops the rest when it runs): the stopped-server test needs them all stopped
+    proc = spawn([sys.executable, "-c", WAKING_THREADS])
+    assert proc.wait_line("ready", CONNECT_S), proc.output()
+    proc.pause()
+    states = proc.thread_states()
+    assert len(states) == 5
+    assert all(s in NOT_RUNNING for s in states), states
+    proc.resume()
+    deadline = time.monotonic() + STOP_TIMEOUT
+    while "T" in proc.thread_states():
+        assert time.monotonic() < deadline, f"still stopped: {proc.thread_states()}"
+        time.sleep(0.001)
+    assert proc.alive()
+
+
 def test_kill9_server_during_read(server):
     srv = server(S1)
     c = connect(srv.endpoint, read_timeout=30.0)
@@ -181,14 +217,14 @@ def test_kill9_server_during_read(server):
         # a server that hangs (SIGSTOP): a request gives up after SetRequestTimeout
         sim = SimulationProxy(c)
         c.SetRequestTimeout(0.5)
-        os.kill(srv.proc.pid, signal.SIGSTOP)
+        srv.proc.pause()  # every thread stopped, not only signalled (see Proc.pause)
         try:
             t0 = time.monotonic()
             with pytest.raises(PlayerError) as e:
                 sim.GetTime()
             took = time.monotonic() - t0
         finally:
-            os.kill(srv.proc.pid, signal.SIGCONT)
+            srv.proc.resume()
         assert e.value.GetErrorFun() == "SimulationProxy::GetTime"
         assert "within 0.5 s" in e.value.GetErrorStr()
         assert 0.45 < took < STOPPED_BOUND
