@@ -19,6 +19,7 @@ Keys (``<p>`` is the server's name, by default the world file's stem)::
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 from dataclasses import dataclass
@@ -129,9 +130,16 @@ class Key:
     leaf: str | None = None  # a device key's last part: data, cmd, req
 
 
+#: Chosen: how many parsed keys are kept. Both sides parse the same few keys every step (a
+#: ready mark, a bundle); the bound keeps keys made up by hostile input from growing memory.
+KEY_CACHE = 4096
+
+
+@functools.lru_cache(maxsize=KEY_CACHE)
 def parse_key(key: str) -> Key:
     """Which of the grammar's keys ``key`` is, without judging its device (see
-    :func:`parse_device_key`)."""
+    :func:`parse_device_key`). Cached: a ``Key`` is immutable, and a step parses the same
+    keys as the last."""
     parts = key.split("/")
     n = len(parts)
     p = parts[0]
@@ -234,14 +242,20 @@ def unpack(data: bytes | bytearray | memoryview | None, what: str = "payload") -
     return msg
 
 
+#: The wire's float32, resolved once (a dtype spelt as a string is parsed on every call).
+F32 = np.dtype("<f4")
+
+
 def f32(a: np.ndarray | list[float]) -> bytes:
-    return np.asarray(a, dtype="<f4").tobytes()
+    if isinstance(a, np.ndarray):
+        return a.astype(F32).tobytes()
+    return np.asarray(a, dtype=F32).tobytes()
 
 
 def from_f32(b: bytes, what: str = "array") -> np.ndarray:
     if not isinstance(b, (bytes, bytearray)) or len(b) % 4:
         raise WireError(f"{what}: expected float32 bytes")
-    return np.frombuffer(b, dtype="<f4").astype(float)
+    return np.frombuffer(b, dtype=F32).astype(float)
 
 
 def number(msg: dict, key: str, what: str) -> float:

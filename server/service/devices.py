@@ -14,6 +14,7 @@ numbered in model-tree order (``ranger:0, ranger:1 ...``, ``blobfinder:i``, ``ca
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from ...proxies import wire
@@ -62,6 +63,11 @@ class DeviceServer:
     tick: int = 0  # increases on every step and every reset; never goes back
     #: command key -> its device, for keys spelt as the server spells them (one per device)
     _cmd_keys: dict[str, Device] = field(default_factory=dict, repr=False)
+    #: robot -> (device, its handler's ``data``, its data key) per device, looked up once: a
+    #: step's publish then resolves no handler and builds no key
+    _data_plan: dict[str, list[tuple[Device, Callable[..., dict], str]]] = field(
+        default_factory=dict, repr=False
+    )
 
     def __post_init__(self) -> None:
         for name in [self.prefix, *self.world.robots]:
@@ -84,6 +90,7 @@ class DeviceServer:
                     devs.append(Device(name, iface, counts.get(iface, 0), m))
                     counts[iface] = counts.get(iface, 0) + 1
             self.by_robot[name] = devs
+            self._data_plan[name] = [(d, INTERFACES[d.interface].data, self.key(d)) for d in devs]
             self.state[name] = RobotState()
             for d in devs:
                 self.devices[(name, d.interface, d.index)] = d
@@ -101,8 +108,12 @@ class DeviceServer:
 
     def _body(self, d: Device) -> dict:
         w = self.world
-        head = {"tick": self.tick, "step": w.step_count, "time": w.time}
-        return {**head, **INTERFACES[d.interface].data(self, d)}
+        return {
+            "tick": self.tick,
+            "step": w.step_count,
+            "time": w.time,
+            **INTERFACES[d.interface].data(self, d),
+        }
 
     def clock_dict(self) -> dict:
         w = self.world
@@ -120,13 +131,15 @@ class DeviceServer:
         """A robot's step: its per-device (key, payload) messages (only if ``per_device``: a
         step packs what someone listens to) and the bundle of every device's data with the
         clock, packed once (what a PlayerClient reads: one message per robot per step)."""
+        w = self.world
+        tick, step, now = self.tick, w.step_count, w.time
         msgs, entries = [], []
-        for d in self.by_robot[robot]:
-            body = self._body(d)
+        for d, data, key in self._data_plan[robot]:
+            body = {"tick": tick, "step": step, "time": now, **data(self, d)}  # as _body
             entries.append([d.interface, d.index, body])
             if per_device:
-                msgs.append((self.key(d), wire.pack(body)))
-        bundle = wire.pack({"tick": self.tick, "clock": self.clock_dict(), "devices": entries})
+                msgs.append((key, wire.pack(body)))
+        bundle = wire.pack({"tick": tick, "clock": self.clock_dict(), "devices": entries})
         return msgs, bundle
 
     def all_data(self, robot: str | None = None) -> list[tuple[str, bytes]]:
