@@ -76,6 +76,10 @@ class PlayerClient:
         self._incoming = self._inbox.devices
         self._clock: dict = {"tick": -1, "step": 0, "time": 0.0, "done": False, "episode": {}}
         self._proxies: list[Any] = []
+        #: (device, proxy) of every proxy, and the devices alone: what a step's Read looks up,
+        #: built once
+        self._subscribed: list[tuple[tuple[str, int], Any]] = []
+        self._wanted: list[tuple[str, int]] = []
         self._pending: dict[str, bytes] = {}
         self._first_read = True
         self._closed = False
@@ -172,6 +176,8 @@ class PlayerClient:
                 f"robot {self.robot} has no {proxy.interface}:{proxy.index} (devices: {have})",
             )
         self._proxies.append(proxy)
+        self._subscribed.append(((proxy.interface, proxy.index), proxy))
+        self._wanted.append((proxy.interface, proxy.index))
         msg = self._incoming.get((proxy.interface, proxy.index))
         if msg is not None and not self._first_read:
             proxy._update(msg)
@@ -190,7 +196,7 @@ class PlayerClient:
             self._cond.acquire()
 
     def _ready_for(self, target: int) -> bool:
-        return self._inbox.ready_for(target, self._proxies)
+        return self._inbox.ready_for(target, self._wanted)
 
     # -- libplayerc++ API --------------------------------------------------------------------
     def Read(self) -> None:
@@ -262,10 +268,12 @@ class PlayerClient:
             self._deliver(key, payload)
 
     def _adopt(self) -> None:
-        if self._clock_in is not None:
-            self._clock = self._clock_in
-        for p in self._proxies:
-            m = self._incoming.get((p.interface, p.index))
+        clock = self._inbox.clock
+        if clock is not None:
+            self._clock = clock
+        incoming = self._incoming
+        for dev, p in self._subscribed:
+            m = incoming.get(dev)
             if m is not None:
                 p._update(m)
 

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Iterable
-from typing import Any
 
 from . import wire
 
@@ -48,17 +47,25 @@ class Inbox:
             self.cond.notify_all()
 
     def deliver_bundle(self, msg: dict) -> None:
-        """A robot's whole step in one message: every device's data and the clock."""
+        """A robot's whole step in one message: every device's data and the clock.
+
+        One pass, no copies: the decoded message is this step's alone, so its clock and device
+        maps are kept as they are (a step's Read adopts them)."""
         try:
             decoded = [((str(i), int(n)), m) for i, n, m in msg.get("devices", [])]
-            if not all(isinstance(m, dict) for _, m in decoded):
-                return
-            clock = dict(msg["clock"], v=wire.SCHEMA_VERSION)
+            clock = msg["clock"]
+            clock["v"] = wire.SCHEMA_VERSION
         except (KeyError, TypeError, ValueError):
             return
+        for _, m in decoded:
+            if not isinstance(m, dict):
+                return
+        devices = self.devices
         with self.cond:
-            for dev, m in decoded:
-                self.store(dev, m)
+            for dev, m in decoded:  # as store(), inline: a step passes here once per device
+                old = devices.get(dev)
+                if old is None or m.get("tick", -1) >= old.get("tick", -1):
+                    devices[dev] = m
             if self.clock is None or clock.get("tick", -1) >= self.clock.get("tick", -1):
                 self.clock = clock
             self.cond.notify_all()
@@ -70,14 +77,15 @@ class Inbox:
         if old is None or msg.get("tick", -1) >= old.get("tick", -1):
             self.devices[dev] = msg
 
-    def ready_for(self, target: int, proxies: Iterable[Any]) -> bool:
-        """Whether the clock and every proxy's device have reached step ``target`` (the caller
-        holds the lock)."""
+    def ready_for(self, target: int, devices: Iterable[tuple[str, int]]) -> bool:
+        """Whether the clock and each of ``devices`` (interface, index) have reached step
+        ``target`` (the caller holds the lock)."""
         c = self.clock
         if c is None or c.get("tick", -1) < target:
             return False
-        for p in proxies:
-            m = self.devices.get((p.interface, p.index))
+        have = self.devices
+        for dev in devices:
+            m = have.get(dev)
             if m is None or m.get("tick", -1) < target:
                 return False
         return True

@@ -20,7 +20,8 @@ class RangerProxy(ClientProxy):
 
     def __init__(self, client, index: int = 0) -> None:
         self._ranges = np.zeros(0)
-        self._intensities = np.zeros(0)
+        self._intensity_bytes = b""  # as received; decoded when first asked for
+        self._intensity_array: np.ndarray | None = np.zeros(0)
         self._config: dict = {}
         self._device_pose, self._device_size = Pose3d(), BBox3d()
         self._element_poses: list[Pose3d] = []
@@ -33,7 +34,16 @@ class RangerProxy(ClientProxy):
 
     def _decode(self, msg: dict) -> None:
         self._ranges = wire.from_f32(msg.get("ranges", b""), "ranges")
-        self._intensities = wire.from_f32(msg.get("intensities", b""), "intensities")
+        # checked now, decoded only if asked for: most controllers never read intensities
+        self._intensity_bytes = wire.check_f32(msg.get("intensities", b""), "intensities")
+        self._intensity_array = None
+
+    @property
+    def _intensities(self) -> np.ndarray:
+        a = self._intensity_array
+        if a is None:
+            a = self._intensity_array = wire.from_f32(self._intensity_bytes, "intensities")
+        return a
 
     # data
     def GetRangeCount(self) -> int:

@@ -252,10 +252,15 @@ def f32(a: np.ndarray | list[float]) -> bytes:
     return np.asarray(a, dtype=F32).tobytes()
 
 
-def from_f32(b: bytes, what: str = "array") -> np.ndarray:
+def check_f32(b: bytes, what: str = "array") -> bytes:
+    """``b`` if it can be float32 bytes, else WireError (what :func:`from_f32` checks)."""
     if not isinstance(b, (bytes, bytearray)) or len(b) % 4:
         raise WireError(f"{what}: expected float32 bytes")
-    return np.frombuffer(b, dtype=F32).astype(float)
+    return b
+
+
+def from_f32(b: bytes, what: str = "array") -> np.ndarray:
+    return np.frombuffer(check_f32(b, what), dtype=F32).astype(float)
 
 
 def number(msg: dict, key: str, what: str) -> float:

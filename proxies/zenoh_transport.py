@@ -246,11 +246,12 @@ class ZenohTransport:
                     s = chan.recv()  # releases the GIL; Ctrl-C still interrupts it
                 finally:
                     self._wake_at = 0.0
+            key = self._bundle_key  # the subscriber's own key, which has no wildcard
             while s is not None:
                 payload = s.payload.to_bytes()
                 if payload:  # an empty one is the waker's
                     self._unanswered = None
-                    self.deliver(str(s.key_expr), payload)
+                    self.deliver(key, payload)
                 s = chan.try_recv()
         except zenoh.ZError:  # closed meanwhile
             return
@@ -272,9 +273,8 @@ class ZenohTransport:
             )
 
     def ready(self, tick: int, cmds: list[tuple[str, bytes]]) -> None:
-        payload = wire.pack(
-            {"client": self.client_id, "tick": tick, "cmds": [list(c) for c in cmds]}
-        )
+        # (key, payload) pairs go as they are: msgpack writes a tuple as the list it decodes to
+        payload = wire.pack({"client": self.client_id, "tick": tick, "cmds": cmds})
         self._ready_pub.put(payload)
         self._unanswered = (tick, payload, time.monotonic() + HEARD_CHECK_S, False)
 

@@ -119,23 +119,29 @@ class Service:
         #: no put for keys nobody listens to (most clients take only their robot's bundle).
         self.matching: dict[str, bool] = {}
         self._listeners = []
-        keys = [wire.clock_key(self.prefix)]
-        for robot, devs in self.dev.by_robot.items():
-            keys += [self.dev.key(d) for d in devs] + [wire.bundle_key(self.prefix, robot)]
-        for k in keys:
+        #: (robot, its bundle key, its devices' data keys), built once for every step's publish
+        self._robot_keys = [
+            (robot, wire.bundle_key(self.prefix, robot), [self.dev.key(d) for d in devs])
+            for robot, devs in self.dev.by_robot.items()
+        ]
+        #: robot -> does anyone listen to one of its device keys? Kept with ``matching``.
+        self.device_heard: dict[str, bool] = {}
+        self._clock_key = wire.clock_key(self.prefix)
+        # (key, the robot whose device it is or None, that robot's device keys)
+        keys: list[tuple[str, str | None, list[str]]] = [(self._clock_key, None, [])]
+        for robot, bkey, dkeys in self._robot_keys:
+            keys += [(k, robot, dkeys) for k in dkeys] + [(bkey, None, [])]
+        for k, robot, dkeys in keys:
             # REMOTE: the server's own subscriber on <p>/** does not count as a listener
             pub = s.declare_publisher(
                 k, congestion_control=BLOCK, allowed_destination=zenoh.Locality.REMOTE
             )
             self.publishers[k] = pub
             self.matching[k] = pub.matching_status.matching
-            self._listeners.append(pub.declare_matching_listener(self._matcher(k)))
-        self.clock_pub = self.publishers[wire.clock_key(self.prefix)]
-        #: (robot, its bundle key, its devices' data keys), built once for every step's publish
-        self._robot_keys = [
-            (robot, wire.bundle_key(self.prefix, robot), [self.dev.key(d) for d in devs])
-            for robot, devs in self.dev.by_robot.items()
-        ]
+            self._listeners.append(pub.declare_matching_listener(self._matcher(k, robot, dkeys)))
+        for robot, _, dkeys in self._robot_keys:
+            self.device_heard[robot] = any(self.matching[k] for k in dkeys)
+        self.clock_pub = self.publishers[self._clock_key]
         p = self.prefix
         self._subs = [
             # one subscriber for everything clients put: one Python callback per message
@@ -148,9 +154,13 @@ class Service:
         ]
         self.token = s.liveliness().declare_token(wire.server_token(p))
 
-    def _matcher(self, key: str):
+    def _matcher(self, key: str, robot: str | None, dkeys: list[str]):
+        """``key``'s matching listener (a key of ``robot``'s ``dkeys``, or robot None)."""
+
         def on_status(status: zenoh.MatchingStatus) -> None:
             self.matching[key] = status.matching
+            if robot is not None:
+                self.device_heard[robot] = any(self.matching.get(k, False) for k in dkeys)
 
         return on_status
 
@@ -178,8 +188,8 @@ class Service:
         except Exception as e:  # never die of input
             self._drop(key, f"{type(e).__name__}: {e}")
 
-    def _on_ready(self, sample: zenoh.Sample, robot: str) -> None:
-        source = str(sample.key_expr)
+    def _on_ready(self, sample: zenoh.Sample, key: str, robot: str) -> None:
+        source = key
         try:
             msg = wire.unpack(sample.payload.to_bytes(), "ready")
             client = msg.get("client")
@@ -197,7 +207,7 @@ class Service:
                     raise wire.WireError(f"ready: {client!r} is not a lockstep client")
                 # a bad command, or one for another robot, is dropped; the others still apply
                 self.lockstep.apply(
-                    cmds, lambda key, why: self._drop(f"{key} ({client})", why), robot=robot
+                    cmds, lambda k, why: self._drop(f"{k} ({client})", why), robot=robot
                 )
                 self.lockstep.mark(client, tick)
                 self._step_if_ready()
@@ -211,7 +221,7 @@ class Service:
         key = str(sample.key_expr)
         k = wire.parse_key(key)
         if k.kind == wire.K_READY:
-            self._on_ready(sample, k.robot)
+            self._on_ready(sample, key, k.robot)
             return
         if k.kind == wire.K_DEVICE and k.leaf == "cmd":
             self._on_command(sample)
@@ -309,8 +319,9 @@ class Service:
     def _publish(self) -> None:
         """Publish every device's data and the clock (caller holds the lock)."""
         listening = self.matching
-        for robot, bkey, dkeys in self._robot_keys:
-            per_device = any(listening[k] for k in dkeys)
+        heard = self.device_heard
+        for robot, bkey, _ in self._robot_keys:
+            per_device = heard[robot]
             if not (listening[bkey] or per_device):
                 continue
             msgs, bundle = self.dev.robot_data(robot, per_device)
@@ -319,8 +330,7 @@ class Service:
                     self.publishers[key].put(payload)
             if listening[bkey]:
                 self.publishers[bkey].put(bundle)
-        ckey = wire.clock_key(self.prefix)
-        if listening[ckey]:
+        if listening[self._clock_key]:
             self.clock_pub.put(self.dev.clock())
 
     def stop(self) -> None:
