@@ -378,7 +378,7 @@ class Service:
         return 0
 
     def close(self) -> None:
-        if getattr(self, "ros", None) is not None:
+        if self.ros is not None:
             self.ros.close()
         with contextlib.suppress(Exception):
             self.token.undeclare()

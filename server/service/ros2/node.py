@@ -25,7 +25,7 @@ import numpy as np
 import zenoh
 
 from ...sim import geometry
-from ..interfaces import position2d
+from ..interfaces import camera, position2d
 from . import formats as f
 from . import messages as m
 
@@ -70,11 +70,14 @@ class Scan:
     laser: bool
     fov: float
     range_min: float
-    range_max: float
     #: each sensor's range maximum (a reading there is no return), and how far off the centre
     #: the farthest sensor sits (a ring's scan reaches that much beyond range_max)
     maxima: np.ndarray
     reach: float
+
+    @property
+    def range_max(self) -> float:
+        return float(self.maxima.max())
 
 
 @dataclass
@@ -86,6 +89,19 @@ class RobotTopics:
     scans: list[Scan] = field(default_factory=list)
     #: (camera device, topic, frame, pose on the robot)
     images: list[tuple[object, Topic, str, tuple]] = field(default_factory=list)
+
+    @property
+    def odom_frame(self) -> str:
+        return f"{self.ns}/odom"
+
+    @property
+    def base_frame(self) -> str:
+        return f"{self.ns}/base_link"
+
+    def sensor_frames(self) -> list[tuple[str, str, tuple]]:
+        """The robot's fixed transforms: base_link -> each laser's and camera's frame."""
+        lasers = [(self.base_frame, s.frame, tuple(s.poses[0])) for s in self.scans if s.laser]
+        return lasers + [(self.base_frame, frame, rel) for _, _, frame, rel in self.images]
 
 
 def ros_name(robot: str) -> str:
@@ -157,7 +173,6 @@ class RosNode:
                         laser,
                         s0.fov,
                         min(s.range_min for s in d.model.sensors),
-                        max(s.range_max for s in d.model.sensors),
                         np.array([s.range_max for s in d.model.sensors]),
                         float(np.max(np.hypot(poses[:, 0], poses[:, 1]))),
                     )
@@ -174,8 +189,10 @@ class RosNode:
                         rel,
                     )
                 )
-            self._subscription(f"/{ns}/cmd_vel", m.TWIST, robot)
+            self._subscription(f"/{ns}/cmd_vel", m.TWIST, base)
             self.robots.append(rt)
+        #: every robot's (odom frame, base frame, sensor frames), made once for each step's /tf
+        self._frames = [(rt.odom_frame, rt.base_frame, rt.sensor_frames()) for rt in self.robots]
         self.tf = self._publisher("/tf", m.TF)
         self.clock = self._publisher("/clock", m.CLOCK)
 
@@ -211,17 +228,17 @@ class RosNode:
         self.topics.append(tp)
         return tp
 
-    def _subscription(self, topic: str, type_name: str, robot: str) -> None:
+    def _subscription(self, topic: str, type_name: str, base) -> None:
         t = m.ros_type(type_name)
         self._entity(f.SUBSCRIPTION, topic, t)
         # any type and hash: a sample of the wrong type is dropped with a warning, not unheard
         key = f"{self.domain}/{topic.strip('/')}/*/*"
         self._listeners.append(
-            self.session.declare_subscriber(key, lambda s: self._on_cmd_vel(s, robot, t))
+            self.session.declare_subscriber(key, lambda s: self._on_cmd_vel(s, base, t))
         )
 
     # -- input ------------------------------------------------------------------------------
-    def _on_cmd_vel(self, sample: zenoh.Sample, robot: str, want: f.RosType) -> None:
+    def _on_cmd_vel(self, sample: zenoh.Sample, base, want: f.RosType) -> None:
         key = str(sample.key_expr)
         try:
             k = f.parse_data_key(key)
@@ -231,8 +248,7 @@ class RosNode:
                 raise ValueError(f"type hash {k.type_hash}, expected {want.hash}")
             vx, vy, va = m.twist_command(sample.payload.to_bytes())
             with self.lock:
-                d = self.dev.devices[(robot, "position2d", 0)]
-                position2d.command(self.dev, d, {"vel": [vx, vy, va]}, key)
+                position2d.command(self.dev, base, {"vel": [vx, vy, va]}, key)
         except Exception as e:  # never die of input
             self.drop(f"ROS 2 {key}", str(e) or type(e).__name__)
 
@@ -244,33 +260,21 @@ class RosNode:
             self.clock.put(m.clock(t))
         frames = []
         want_tf = self.tf.matching
-        for rt in self.robots:
+        for rt, (odom, base, fixed) in zip(self.robots, self._frames, strict=True):
             if want_tf or rt.odom.matching:
                 data = position2d.data(self.dev, rt.base)
                 if rt.odom.matching:
-                    rt.odom.put(
-                        m.odometry(
-                            t, f"{rt.ns}/odom", f"{rt.ns}/base_link", data["pos"], data["vel"]
-                        )
-                    )
+                    rt.odom.put(m.odometry(t, odom, base, data["pos"], data["vel"]))
                 if want_tf:
-                    frames.append((f"{rt.ns}/odom", f"{rt.ns}/base_link", data["pos"]))
-                    frames += [
-                        (f"{rt.ns}/base_link", s.frame, s.poses[0]) for s in rt.scans if s.laser
-                    ]
-                    frames += [(f"{rt.ns}/base_link", frame, rel) for _, _, frame, rel in rt.images]
+                    frames.append((odom, base, data["pos"]))
+                    frames += fixed
             for s in rt.scans:
                 if s.topic.matching:
                     s.topic.put(self._scan(t, s, w))
             for d, topic, frame, _ in rt.images:
                 if topic.matching:
-                    img = w.reading(d.model)
-                    h, wd = img.shape[:2]
-                    topic.put(
-                        m.image_rgb8(
-                            t, frame, wd, h, np.ascontiguousarray(img, dtype=np.uint8).tobytes()
-                        )
-                    )
+                    img = camera.data(self.dev, d)
+                    topic.put(m.image_rgb8(t, frame, img["width"], img["height"], img["image"]))
         if want_tf:
             self.tf.put(m.transforms(t, frames))
 
