@@ -15,6 +15,10 @@ import pytest
 # SIGINT ignored, and an ignored signal stays ignored across exec: Python's handler brings back
 # the default in this process, and exec resets a handled signal to the default in every child.
 signal.signal(signal.SIGINT, signal.default_int_handler)
+# Every call of a kernel compiled ahead of time is checked against the types it was compiled
+# for, here and in every command the tests start (``server/casters/aot.py``); a mismatch runs
+# numba's instead and is counted.
+os.environ.setdefault("ZENSTAGE_AOT_CHECK", "1")
 
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = Path(os.environ.get("ZENSTAGE_SHARED", ROOT.parent / "shared"))

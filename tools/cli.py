@@ -3,8 +3,8 @@
 Serve a Stage world's robots over Zenoh (serve), connect controllers to them (run, demo),
 draw and step worlds (render, sim), evolve e-puck behaviours (evolve), run the transfer
 experiment and look into it (experiment, analyze, calibrate), generate test worlds
-(worldgen), keep a run at the wire and play it again (record, replay), and measure it all
-(bench).
+(worldgen), keep a run at the wire and play it again (record, replay), measure it all
+(bench), and compile the simulation's kernels ahead of time (compile).
 ``zenstage COMMAND --help`` describes each command and its options, with their defaults.
 """
 
@@ -37,6 +37,7 @@ COMMANDS = {
     "view": "viewing.commands",
     "replay": "viewing.commands",
     "bench": "bench.commands",
+    "compile": "kernels",
 }
 
 

@@ -19,3 +19,8 @@ if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ]; then
   .venv/bin/python -c "import zenstage.server.sim.world, zenoh, pymunk, cv2" 
   touch "$stamp"
 fi
+# Python's bytecode of the package once (this sandbox runs with PYTHONDONTWRITEBYTECODE=1, so
+# every command would compile it again), and the simulation's kernels ahead of time: worlds
+# start without loading numba (`zenstage compile`; it says "up to date" when nothing changed)
+.venv/bin/python -m compileall -q server client proxies tools worlds > /dev/null || true
+.venv/bin/zenstage compile || echo "zenstage: kernels not compiled ahead of time; numba compiles them on first use" >&2

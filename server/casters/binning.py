@@ -13,10 +13,7 @@ import math
 
 import numpy as np
 
-from .jit import numba
-
-# numba's own decorator: these kernels call each other inside compiled code (``jit.py``)
-njit = numba().njit
+from .jit import njit
 
 
 @njit(cache=True)

@@ -1,11 +1,19 @@
-"""numba, loaded when the first kernel runs: a world that casts no ray never imports it.
+"""The simulation's kernels: compiled ahead of time when built, else by numba on first call.
 
-Importing numba takes about 0.3 s and loading the first kernel from its cache another 0.3-0.6 s
-(its typing and lowering registries), so every kernel of the simulation is declared with
-:func:`njit` here, which compiles it (or loads its machine code from numba's cache: the same
-cache files as ``numba.njit(cache=True)``) on its first call. The caster's own kernels
-(``kernels.py``, ``fastpaint.py``) call each other inside compiled code, so they are numba's
-own functions, in modules that only the compiled caster's first cast imports.
+Every kernel of the simulation is declared with :func:`njit` here. Its first call looks for the
+kernels compiled ahead of time (``aot.py``: ``zenstage compile``, which ``tools/setup.sh``
+runs, builds them with ``numba.pycc`` into one extension module that loads in about a
+millisecond and needs no numba); a kernel that module lacks (or a module built from other
+sources) is compiled by ``numba.njit(**options)`` instead, or loaded from numba's cache (the
+same files as ``numba.njit(cache=True)``). Importing numba takes about 0.3 s and loading the
+first kernel from its cache another 0.3-0.6 s (its typing and lowering registries), which is
+what the ahead-of-time module saves a world's start-up.
+
+Kernels call each other inside compiled code, where numba needs its own dispatchers: when
+numba first compiles one, :func:`_bind` puts each :class:`Kernel` of zenstage's modules' globals
+back as its numba dispatcher (and :func:`prange` as numba's), so a module calling
+``helper(x)`` in a kernel compiles the call. Python callers keep the :class:`Kernel` they
+imported, which delegates.
 
 :func:`numba` imports numba as if two optional packages were not installed, both for features
 no kernel of zenstage uses: scipy's BLAS (numba's array functions import ``scipy.linalg``,
@@ -31,9 +39,12 @@ HIDDEN = {
     "numba.np.arraymath": "scipy.linalg.cython_blas",  # numba.np.linalg.ensure_blas
     "numba.core.typing.cffi_utils": "cffi",
 }
-
+#: the packages whose modules' globals :func:`_bind` rebinds (zenstage's own)
+PACKAGE = __name__.rpartition(".casters")[0].rpartition(".")[0] or "zenstage"
 
 _numba: ModuleType | None = None
+#: every kernel declared, in declaration order (``aot.py`` builds them)
+KERNELS: list[Kernel] = []
 
 
 def numba() -> ModuleType:
@@ -58,24 +69,51 @@ def numba() -> ModuleType:
 
 
 def loaded() -> bool:
-    """Whether :func:`numba` has run (a kernel runs or ran): compiled calls cost no start-up."""
-    return _numba is not None
+    """Whether compiled calls cost no start-up any more: numba is loaded, or the kernels
+    compiled ahead of time are."""
+    from . import aot
+
+    return _numba is not None or aot.module_loaded()
+
+
+def prange(*args: int) -> range:
+    """``range`` in Python; numba's ``prange`` (a parallel loop) once :func:`_bind` ran."""
+    return range(*args)
 
 
 class Kernel:
-    """A function compiled by ``numba.njit(**options)`` on its first call."""
+    """A function compiled ahead of time or by ``numba.njit(**options)`` on its first call."""
 
     def __init__(self, func: Callable, options: dict[str, Any]) -> None:
         functools.update_wrapper(self, func)
         self.py_func = func
         self.options = options
+        #: the key of this kernel in the ahead-of-time module
+        self.qualname = f"{func.__module__}.{func.__qualname__}"
         self._compiled: Callable | None = None
+        self._dispatcher: Callable | None = None
+        KERNELS.append(self)
+
+    @property
+    def targetoptions(self) -> dict[str, Any]:
+        """numba's options for this kernel (as a dispatcher's ``targetoptions``)."""
+        return self.options
+
+    @property
+    def dispatcher(self) -> Callable:
+        """numba's dispatcher of this kernel (made now; compiled on its first call)."""
+        if self._dispatcher is None:
+            self._dispatcher = numba().njit(**self.options)(self.py_func)
+            _bind()
+        return self._dispatcher
 
     @property
     def compiled(self) -> Callable:
-        """numba's dispatcher of this kernel (compiled, or loaded from the cache, now)."""
+        """What a call runs: the ahead-of-time function, else numba's dispatcher."""
         if self._compiled is None:
-            self._compiled = numba().njit(**self.options)(self.py_func)
+            from . import aot
+
+            self._compiled = aot.function(self) or self.dispatcher
         return self._compiled
 
     def __call__(self, *args: Any) -> Any:
@@ -92,3 +130,20 @@ def njit(**options: Any) -> Callable[[Callable], Kernel]:
         return Kernel(func, options)
 
     return wrap
+
+
+def _bind() -> None:
+    """Put numba's objects in place of zenstage's in every loaded zenstage module's globals:
+    each :class:`Kernel` its dispatcher, :func:`prange` numba's, so compiled code calls them."""
+    nb = numba()
+    for name, mod in list(sys.modules.items()):
+        if mod is None or not (name == PACKAGE or name.startswith(PACKAGE + ".")):
+            continue
+        glob = vars(mod)
+        for key, value in list(glob.items()):
+            if isinstance(value, Kernel):
+                if value._dispatcher is None:
+                    value._dispatcher = nb.njit(**value.options)(value.py_func)
+                glob[key] = value._dispatcher
+            elif value is prange and mod.__name__ != __name__:
+                glob[key] = nb.prange

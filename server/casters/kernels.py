@@ -28,12 +28,9 @@ import math
 
 import numpy as np
 
-from .jit import numba
-
-# numba's own decorators: these kernels call each other inside compiled code (``jit.py``)
-njit, prange = numba().njit, numba().prange
 # the grids' binning and the bodies' placement (``binning.py``), the fast caster's through here
-from .binning import bin_segments, place_and_bin, place_bodies, place_edges, slot_runs  # noqa: E402, F401
+from .binning import bin_segments, place_and_bin, place_bodies, place_edges, slot_runs  # noqa: F401
+from .jit import njit, prange
 
 _EPS = 1e-12
 #: numba's option (private, ``_nrt``) for a kernel that allocates nothing: no reference

@@ -14,8 +14,8 @@ static segments near it (a grid of their boxes) and against the other candidates
 stand now (those before it already moved or stopped, those after it where they were), then
 stands at its new pose or, blocked, at its old one and stalls.
 
-Numba's own ``njit`` (the helpers call each other in compiled code): this module is imported
-by the first step that has a candidate (``physics.py``).
+The kernels are ``casters/jit.py``'s (compiled ahead of time, or by numba on the first call):
+this module is imported by the first step that has a candidate (``physics.py``).
 """
 
 from __future__ import annotations
@@ -24,9 +24,8 @@ import math
 
 import numpy as np
 
-from ..casters.jit import numba
+from ..casters.jit import njit
 
-njit = numba().njit
 #: a full turn (rad)
 TAU = math.tau
 
