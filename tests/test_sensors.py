@@ -292,8 +292,10 @@ def test_compiled_sample_reduction_equals_numpy(tmp_path):
             if rng.random() < 0.3:
                 v[rng.integers(0, n, 2)] = np.nan
             seg = rng.integers(-1, len(ret), n)
-            got = _reduce_samples(
-                v, seg, ret, a.pad, a.counts, a.reduce, a.is_lookup, a.single is not None
+            k = len(a.pad)
+            got = (np.empty(n), np.empty(k), np.empty(k))
+            _reduce_samples(
+                v, seg, ret, a.pad, a.counts, a.reduce, a.is_lookup, a.single is not None, got
             )
             want = a.reduce_numpy(v, seg, ret)
             for g, x in zip(got, want, strict=True):

@@ -307,7 +307,8 @@ def test_the_compiled_broad_phase_finds_what_brute_force_finds(n):
         new = old + rng.normal(0.0, 0.05, old.shape)
         radius = rng.uniform(0.05, 0.4, n)
         active = rng.random(n) < 0.8
-        near, step, cand = broadphase.near_robots(old, new, radius, active, grid, gx0, gy0, cell)
+        near, step = np.ones(n, dtype=bool), np.empty(n)  # near's garbage: cleared
+        cand = broadphase.near_robots(old, new, radius, active, grid, gx0, gy0, cell, near, step)
         want_step = np.hypot(new[:, 0] - old[:, 0], new[:, 1] - old[:, 1])
         reach = radius + want_step
         ij = np.floor((old[:, :2] - (gx0, gy0)) / cell).astype(np.int64)

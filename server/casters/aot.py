@@ -241,6 +241,8 @@ def build(kernels: Iterable[Any], out: Path) -> tuple[Path, list[str]]:
         cc.export(export, sig)(k.py_func)
         table[k.qualname] = {"export": export, "args": specs}
     out.mkdir(parents=True, exist_ok=True)
+    for old in out.glob("zenstage_kernels_*"):  # built for other sources: never loaded again
+        old.unlink()
     cc.compile()
     meta = out / (name + ".json")
     meta.write_text(json.dumps({"key": key, "kernels": table}, indent=1) + "\n")

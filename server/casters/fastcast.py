@@ -226,10 +226,11 @@ class CompiledCaster:
             ox, oy, ang = place_rays(local, slot, poses, robot)
             return ox, oy, ang, self.first_hits(Rays(ox, oy, ang, length, z, slot, kind))
         k = self._k or self._prepare()
-        x, y, a, dist, seg = k.place_and_cast(
-            local, slot, np.ascontiguousarray(poses, dtype=float), length, z, kind, self._scene
-        )
-        return x, y, a, Hits(dist, seg)
+        n = len(local)
+        out = (np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n, dtype=np.int64))
+        poses = np.ascontiguousarray(poses, dtype=float)
+        k.place_and_cast(local, slot, poses, length, z, kind, self._scene, out)
+        return out[0], out[1], out[2], Hits(out[3], out[4])
 
     def all_hits(self, rays: Rays) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Every hit (ray, segment, distance), sorted by ray, then distance, then segment."""

@@ -242,19 +242,15 @@ def cast_first(rays, scene):
     return dist, seg
 
 
-@njit(cache=True)
-def place_local(local, slot, poses):
-    """``rays.place_rays`` for rays of many robots: x = px + lx c - ly s, y = py + lx s + ly c,
-    heading = pa + la (in numpy's order of operations: the same bits), with the C library's
-    cos and sin of each robot's heading (``trig.py``: never numpy's CPU-dependent kernels)."""
+@njit(cache=True, inline="always")
+def _place_into(local, slot, poses, x, y, a):
+    """``place_local`` into ``x``, ``y``, ``a``."""
     m = poses.shape[0]
     cos_a, sin_a = np.empty(m), np.empty(m)
     for k in range(m):
         cos_a[k] = math.cos(poses[k, 2])
         sin_a[k] = math.sin(poses[k, 2])
-    n = local.shape[0]
-    x, y, a = np.empty(n), np.empty(n), np.empty(n)
-    for r in range(n):
+    for r in range(local.shape[0]):
         k = slot[r]
         lx, ly, la = local[r, 0], local[r, 1], local[r, 2]
         if k < 0:
@@ -264,19 +260,28 @@ def place_local(local, slot, poses):
         x[r] = poses[k, 0] + lx * c - ly * s
         y[r] = poses[k, 1] + lx * s + ly * c
         a[r] = poses[k, 2] + la
+
+
+@njit(cache=True)
+def place_local(local, slot, poses):
+    """``rays.place_rays`` for rays of many robots: x = px + lx c - ly s, y = py + lx s + ly c,
+    heading = pa + la (in numpy's order of operations: the same bits), with the C library's
+    cos and sin of each robot's heading (``trig.py``: never numpy's CPU-dependent kernels)."""
+    n = local.shape[0]
+    x, y, a = np.empty(n), np.empty(n), np.empty(n)
+    _place_into(local, slot, poses, x, y, a)
     return x, y, a
 
 
 @njit(cache=True)
-def place_and_cast(local, slot, poses, length, z, kind, scene):
-    """``place_local`` then ``cast_first`` in one call. Returns (ox, oy, heading, distance,
-    segment)."""
-    x, y, a = place_local(local, slot, poses)
-    n = local.shape[0]
-    dist, seg = np.empty(n), np.empty(n, dtype=np.int64)
-    _first_hits(0, n, (x, y, a, length, z, slot, kind), scene, dist, seg, np.empty(0),
-                np.empty(0, dtype=np.int64))  # fmt: skip
-    return x, y, a, dist, seg
+def place_and_cast(local, slot, poses, length, z, kind, scene, out):
+    """``place_local`` then ``cast_first`` in one call, into ``out``: (ox, oy, heading,
+    distance, segment), arrays of the rays' length (the caller's: a returned array costs a
+    compiled call 1-2 us more to hand back than one made in Python)."""
+    x, y, a, dist, seg = out
+    _place_into(local, slot, poses, x, y, a)
+    _first_hits(0, local.shape[0], (x, y, a, length, z, slot, kind), scene, dist, seg,
+                np.empty(0), np.empty(0, dtype=np.int64))  # fmt: skip
 
 
 @njit(cache=True, parallel=True)

@@ -26,15 +26,15 @@ MAX_PAIR_CELLS = 1 << 20
 
 
 @njit(cache=True)
-def near_robots(old, new, radius, active, grid, gx0, gy0, gcell):  # pragma: no cover
-    """(near (N,) bool, step (N,) m, candidates): which robots may touch something when
-    moving from ``old`` to ``new`` (N, 3), how far each moves, and how many of the near ones
-    are ``active`` (have bodies that collide). ``grid`` is the static clearance grid (a lower
-    bound on the distance to any static edge per cell; an empty (0, 0) grid: no static
-    geometry), its origin (gx0, gy0) and cell (m)."""
+def near_robots(old, new, radius, active, grid, gx0, gy0, gcell, near, step):  # pragma: no cover
+    """Which robots may touch something when moving from ``old`` to ``new`` (N, 3), into
+    ``near`` (N,) bool, how far each moves, into ``step`` (N,) m (the caller's arrays: cheaper
+    made in Python than handed back), and returns how many of the near ones are ``active``
+    (have bodies that collide). ``grid`` is the static clearance grid (a lower bound on the
+    distance to any static edge per cell; an empty (0, 0) grid: no static geometry), its
+    origin (gx0, gy0) and cell (m)."""
     n = old.shape[0]
-    near = np.zeros(n, dtype=np.bool_)
-    step = np.empty(n)
+    near[:] = False
     reach = np.empty(n)
     h, w = grid.shape
     far = 0.0
@@ -89,4 +89,4 @@ def near_robots(old, new, radius, active, grid, gx0, gy0, gcell):  # pragma: no 
     for i in range(n):
         if near[i] and active[i]:
             candidates += 1
-    return near, step, candidates
+    return candidates

@@ -189,17 +189,18 @@ def turn(x):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def resolve(old, new, nsub, cand, bodies, static, stamp):  # pragma: no cover - compiled
+def resolve(old, new, nsub, cand, bodies, static, stamp, out, stalled):  # pragma: no cover
     """Moves of the candidate robots ``cand`` (ascending) from ``old`` to ``new`` (N, 3),
     each tested at ``nsub`` poses along the way (headings turning the short way, the last pose
     ``new`` itself). ``bodies``: (vertices (V, 2), piece starts (P+1,), piece heights (P, 2),
     each robot's first piece (N+1,), radii (N,)); ``static``: (segments (S, 4), heights
     (S, 2), box, start, items), their boxes binned as ``kernels.bin_segments`` bins; ``stamp``
     (S+1,) marks the segments a query has met, its last element the last query's tag.
-    Returns (poses, stalled): a blocked robot keeps its old pose and stalls."""
-    n = old.shape[0]
-    out = new.copy()
-    stalled = np.zeros(n, dtype=np.bool_)
+    Fills ``out`` (N, 3), the poses, and ``stalled`` (N,) (the caller's: arrays made in
+    Python are cheaper than arrays handed back): a blocked robot keeps its old pose and
+    stalls; the others stand at ``new``."""
+    out[:] = new
+    stalled[:] = False
     cur = old.copy()
     near = _cand_grid(old, new, cand, bodies[4])
     p_start, r_start = bodies[1], bodies[3]
@@ -230,4 +231,3 @@ def resolve(old, new, nsub, cand, bodies, static, stamp):  # pragma: no cover - 
             out[i, 0], out[i, 1], out[i, 2] = ox, oy, oa
         cur[i, 0], cur[i, 1], cur[i, 2] = out[i, 0], out[i, 1], out[i, 2]
     stamp[-1] = tag
-    return out, stalled

@@ -189,8 +189,9 @@ class Physics:
             return new.copy(), np.zeros(0, dtype=bool)
         old = np.ascontiguousarray(old, dtype=float)
         new = np.ascontiguousarray(new, dtype=float)
-        near, step, candidates = broadphase.near_robots(
-            old, new, self.radius, self.active, *self._grid_args
+        near, step = np.empty(n, dtype=bool), np.empty(n)
+        candidates = broadphase.near_robots(
+            old, new, self.radius, self.active, *self._grid_args, near, step
         )
         if not self.broadphase:
             near[:] = True
@@ -206,7 +207,9 @@ class Physics:
 
         if self._static is None:
             self._static = self._contact_static()
-        return contact.resolve(old, new, nsub, cand, self._bodies, self._static, self._stamp)
+        out, stalled = np.empty_like(new), np.empty(n, dtype=bool)
+        contact.resolve(old, new, nsub, cand, self._bodies, self._static, self._stamp, out, stalled)
+        return out, stalled
 
 
 class PymunkPhysics:

@@ -42,21 +42,20 @@ PAIRWISE_BLOCK = 128
 
 
 @njit(cache=True)
-def _reduce_samples(v, seg, ret, pad, counts, reduce, is_lookup, single):  # pragma: no cover
+def _reduce_samples(v, seg, ret, pad, counts, reduce, is_lookup, single, out):  # pragma: no cover
     """Every sensor's reading from its samples in one compiled call, bit for bit what the
     numpy reduction (:meth:`RangerArray.reduce_numpy`) gives: each ray's intensity (its
     segment's ``ranger_return``, 0 on a miss); per sensor ``nearest`` (numpy's ``argmin``: the
     first least range, or the first largest raw value of a lookup table; the first NaN if any),
     ``mean`` (NaN as 0, summed in numpy's pairwise order: at most ``PAIRWISE_BLOCK`` samples)
     or ``first``; with one sample per sensor (``single``), the sample.
-    Returns (ray intensities, sensor values, sensor intensities)."""
+    Fills ``out``: (ray intensities (rays,), sensor values, sensor intensities (sensors,)),
+    the caller's arrays (one made in Python is cheaper than one handed back)."""
+    inten, values, intensity = out
     n = v.shape[0]
-    inten = np.empty(n)
     for r in range(n):
         inten[r] = ret[seg[r]] if seg[r] >= 0 else 0.0
     k_n = pad.shape[0]
-    values = np.empty(k_n)
-    intensity = np.empty(k_n)
     bufs = (np.empty(pad.shape[1]), np.empty(pad.shape[1]))
     sums = np.empty(2)
     for k in range(k_n):
@@ -106,7 +105,6 @@ def _reduce_samples(v, seg, ret, pad, counts, reduce, is_lookup, single):  # pra
                 sums[w] = res
             values[k] = sums[0] / c
             intensity[k] = sums[1] / c
-    return inten, values, intensity
 
 
 @dataclass
@@ -306,10 +304,13 @@ class RangerArray(FirstHitArray):
             v[rows] = np.maximum(val + rng.standard_normal(len(rows)) * rel * val, 0.0)
         self.ray_values = v
         if self.compiled_reduce:
-            self.ray_intensity, self.values, self.intensity = _reduce_samples(
+            k = len(self.pad)
+            out = (np.empty(len(v)), np.empty(k), np.empty(k))
+            _reduce_samples(
                 v, hits.seg, caster.current.ranger_return, self.pad, self.counts, self.reduce,
-                self.is_lookup, self.single is not None,
+                self.is_lookup, self.single is not None, out,
             )  # fmt: skip
+            self.ray_intensity, self.values, self.intensity = out
         else:
             self.ray_intensity, self.values, self.intensity = self.reduce_numpy(
                 v, hits.seg, caster.current.ranger_return
