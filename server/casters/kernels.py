@@ -38,6 +38,11 @@ _EPS = 1e-12
 #: walk took half of a cast (20,000 rays in Stage's simple.world: 15 -> 7 ms on one thread).
 #: ``tests/test_casters.py`` fails loudly if numba stops honouring it.
 NO_REFCOUNTS = {"_nrt": False}
+#: numba's IEEE division (``error_model="numpy"``): a division by zero gives inf or NaN instead
+#: of raising, so no zero test before each one. Every division here has a divisor tested or
+#: known non-zero first (a ray's direction, a cell), so the values are the same bits; the
+#: cast 3-5% faster (Stage's simple.world, 2026-12-22).
+IEEE = {"error_model": "numpy"}
 
 
 @njit(cache=True, inline="always")
@@ -213,7 +218,7 @@ def _bodies(r, ray, length, moving, bodies, filt, mode, best, best_s, hits_t, hi
     return best, best_s, nh
 
 
-@njit(cache=True, **NO_REFCOUNTS)
+@njit(cache=True, **NO_REFCOUNTS, **IEEE)
 def _first_hits(lo, hi, rays, scene, dist, seg, none_t, none_s):
     """The nearest hits of rays lo..hi-1 into ``dist`` (length on a miss), ``seg`` (-1)."""
     static, moving, filt, stamp, bodies = scene
@@ -233,7 +238,7 @@ def _first_hits(lo, hi, rays, scene, dist, seg, none_t, none_s):
         dist[r], seg[r] = (best, best_s) if best_s >= 0 else (length, -1)
 
 
-@njit(cache=True)
+@njit(cache=True, **IEEE)
 def cast_first(rays, scene):
     """The nearest hit of every ray: (distance, global segment index or -1)."""
     n = rays[0].shape[0]
@@ -262,7 +267,7 @@ def _place_into(local, slot, poses, x, y, a):
         a[r] = poses[k, 2] + la
 
 
-@njit(cache=True)
+@njit(cache=True, **IEEE)
 def place_local(local, slot, poses):
     """``rays.place_rays`` for rays of many robots: x = px + lx c - ly s, y = py + lx s + ly c,
     heading = pa + la (in numpy's order of operations: the same bits), with the C library's
@@ -273,7 +278,7 @@ def place_local(local, slot, poses):
     return x, y, a
 
 
-@njit(cache=True)
+@njit(cache=True, **IEEE)
 def place_and_cast(local, slot, poses, length, z, kind, scene, out):
     """``place_local`` then ``cast_first`` in one call, into ``out``: (ox, oy, heading,
     distance, segment), arrays of the rays' length (the caller's: a returned array costs a
@@ -284,7 +289,7 @@ def place_and_cast(local, slot, poses, length, z, kind, scene, out):
                 np.empty(0), np.empty(0, dtype=np.int64))  # fmt: skip
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, **IEEE)
 def cast_first_parallel(rays, scene, blocks):
     """``cast_first`` over numba's threads in ``blocks`` blocks of rays, for big batches.
 
@@ -311,7 +316,7 @@ def cast_first_parallel(rays, scene, blocks):
     return dist, seg
 
 
-@njit(cache=True, **NO_REFCOUNTS)
+@njit(cache=True, **NO_REFCOUNTS, **IEEE)
 def _every_hit(rays, scene, mode, off, hits_t, hits_s):
     """Every hit of every ray, each segment once: mode 1 counts ray r's into ``off[r + 1]``,
     mode 2 lists them in ``hits_t``/``hits_s`` from ``off[r]`` on (each pass its own stamps)."""
@@ -333,7 +338,7 @@ def _every_hit(rays, scene, mode, off, hits_t, hits_s):
             off[r + 1] = nh
 
 
-@njit(cache=True)
+@njit(cache=True, **IEEE)
 def cast_all(rays, scene):
     """Every hit of every ray: (ray, segment, distance) sorted by ray, then distance, then
     segment (numpy's lexsort order). Two passes: count, then fill."""

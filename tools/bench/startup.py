@@ -1,11 +1,12 @@
 """``zenstage bench startup``: how long a fresh ``zenstage sim WORLD --steps 1`` takes, and a
-fresh ``zenstage serve WORLD`` to its ready line, with numba's cache warm (issue 26: <= 0.5 s
-on Stage's simple.world).
+fresh ``zenstage serve WORLD`` to its ready line, with the kernels compiled ahead of time
+(``zenstage compile``) and numba's cache warm (issue 26: <= 0.5 s on Stage's simple.world).
 
 The cases run in turn, round after round, so a machine's drift hits them all alike; each
 reports the median wall time and CPU time (user + system: on a loaded machine the steadier
 figure) over the rounds. The baselines are the interpreter alone and the interpreter importing
-numpy, which every world needs.
+numpy, which every world needs, and Stage's simple.world without the kernels compiled ahead
+(``ZENSTAGE_AOT=0``: numba loads them from its cache).
 """
 
 from __future__ import annotations
@@ -38,10 +39,11 @@ def _children_cpu_s() -> float:
     return r.ru_utime + r.ru_stime
 
 
-def _run(cmd: list[str]) -> tuple[float, float]:
-    """(wall s, CPU s) of ``cmd`` run to its end."""
+def _run(cmd: list[str], env: dict[str, str] | None = None) -> tuple[float, float]:
+    """(wall s, CPU s) of ``cmd`` run to its end (with ``env`` added to the environment)."""
     t0, c0 = time.perf_counter(), _children_cpu_s()
-    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                   env={**os.environ, **(env or {})})  # fmt: skip
     return time.perf_counter() - t0, _children_cpu_s() - c0
 
 
@@ -97,6 +99,9 @@ def bench_startup(rounds: int = 0) -> dict:
     }
     if STAGE_SIMPLE.exists():
         cases["sim_stage_simple"] = lambda: _run([*sim, str(STAGE_SIMPLE), "--steps", "1"])
+        cases["sim_stage_simple_numba"] = lambda: _run(
+            [*sim, str(STAGE_SIMPLE), "--steps", "1"], {"ZENSTAGE_AOT": "0"}
+        )
         cases["serve_stage_simple_ready"] = lambda: _serve(str(STAGE_SIMPLE))
     cases["serve_s1_ready"] = lambda: _serve(str(WORLDS / "s1.world"))
     for run in cases.values():  # once each: numba's cache filled on a machine's first run
@@ -105,7 +110,11 @@ def bench_startup(rounds: int = 0) -> dict:
     for _ in range(rounds):
         for name, run in cases.items():
             times[name].append(run())
-    out: dict = {"benchmark": "startup", "rounds": rounds, "cases": {}}
+    from ...server.casters import aot
+
+    found = aot.find()
+    out: dict = {"benchmark": "startup", "rounds": rounds, "cases": {},
+                 "kernels_compiled_ahead": str(found[0]) if found else None}  # fmt: skip
     for name, ts in times.items():
         out["cases"][name] = {
             "wall_s": round(statistics.median(t for t, _ in ts), 3),
