@@ -35,7 +35,7 @@ class ServeOptions:
 def server_settings(opts: ServeOptions) -> dict:
     """The server's merged Zenoh settings (``proxies/zconfig.py``); a bad one: ServiceError."""
     try:
-        return zconfig.settings(
+        s = zconfig.settings(
             "router",
             listen=[opts.listen] if opts.listen else None,
             connect=opts.connect or None,
@@ -44,3 +44,10 @@ def server_settings(opts: ServeOptions) -> dict:
         )
     except zconfig.ConfigError as e:
         raise ServiceError(str(e)) from None
+    scouting = s.setdefault("scouting", {})
+    nothing_to_find = not scouting.get("multicast", {}).get("enabled", True)
+    if nothing_to_find and not s.get("connect", {}).get("endpoints"):
+        # Zenoh's open() waits scouting/delay (500 ms) for peers it could find; a server that
+        # only listens has none to find (clients come to it): ready that much sooner
+        scouting.setdefault("delay", 0)
+    return s
