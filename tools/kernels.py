@@ -2,7 +2,8 @@
 
 The kernels' argument types are read off numba's dispatchers after stepping the bundled
 worlds (every robot driven, every sensor computed): the e-puck's and the Pioneer's worlds,
-the calibration and test-suite samples, the cave (many robots, lasers, the parallel cast).
+the calibration and test-suite samples, the cave (many robots, lasers, the parallel cast), and
+arenas of 1 to 1,000 robots as the benchmarks make them.
 Those types are what the simulation passes wherever it runs, and a call with other types is
 caught by the first-call check and compiled by numba instead (``aot.py``).
 """
@@ -11,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -32,22 +34,36 @@ def learn_types(report: Callable[[str], None] = lambda line: None) -> int:
     os.environ["ZENSTAGE_AOT"] = "0"  # the JIT's dispatchers, not a module built before
     from ..server.sim import world as world_mod
     from ..worlds import __file__ as worlds_init
+    from .bench.sim import arena_world_text, sonar_body
 
     root = Path(worlds_init).parent
     paths = sorted({p for pattern in TYPE_WORLDS for p in root.glob(pattern)})
-    for p in paths:
-        w = world_mod.load(str(p), seed=1)
-        w.quit_time = 0.0
-        for name in w.robots:
-            w.set_speed(name, TYPE_SPEED[0], 0.0, TYPE_SPEED[1])
-        for m in w.cameras:  # images are drawn when asked for
-            w.image(m)
-        for _ in range(TYPE_STEPS):
-            w.step()
-        for m in w.cameras:
-            w.image(m)
-        report(f"  {p.relative_to(root)}: {len(w.robots)} robots")
+    with tempfile.TemporaryDirectory() as tmp:  # arenas as the benchmarks make them
+        for name, text in {
+            "arena-1": arena_world_text(1, seed=1),
+            "arena-30": arena_world_text(30, seed=30, size=8.0),
+            "arena-1000": arena_world_text(1000, seed=1000),
+            "arena-30-sonar": arena_world_text(30, seed=31, size=12.0, body=sonar_body()),
+        }.items():
+            (Path(tmp) / f"{name}.world").write_text(text)
+            paths.append(Path(tmp) / f"{name}.world")
+        for p in paths:
+            _step(world_mod.load(str(p), seed=1))
+            report(f"  {p.name}")
     return len(paths)
+
+
+def _step(w) -> None:
+    """TYPE_STEPS steps of world ``w`` with every robot driven and every image drawn."""
+    w.quit_time = 0.0
+    for name in w.robots:
+        w.set_speed(name, TYPE_SPEED[0], 0.0, TYPE_SPEED[1])
+    for m in w.cameras:  # images are drawn when asked for
+        w.image(m)
+    for _ in range(TYPE_STEPS):
+        w.step()
+    for m in w.cameras:
+        w.image(m)
 
 
 def compile_kernels(out: Path | None, report: Callable[[str], None] = print) -> Path:

@@ -107,7 +107,7 @@ class Physics:
         self._build_grid(resolution)
         #: the static grid as the compiled broad phase takes it (``broadphase.near_robots``)
         self._grid_args = (
-            (np.zeros((0, 0), dtype=np.float32), 0.0, 0.0, 1.0)
+            (np.zeros((0, 0)), 0.0, 0.0, 1.0)
             if self.grid is None
             else (self.grid, *map(float, self.grid_origin), float(self.grid_cell))
         )
@@ -177,7 +177,9 @@ class Physics:
         dist = cv2.distanceTransform(occ, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
         # A point in a cell is at least (dist - 2 cells) from the nearest edge: one cell for
         # the rasterisation of the edge, one for the point's offset inside its cell.
-        self.grid = np.maximum(dist - 2.0, 0.0) * cell
+        # float64 whatever ``cell`` is (a numpy float made the product float64, a Python
+        # float left it float32): one type for the compiled broad phase, the same values
+        self.grid = (np.maximum(dist - 2.0, 0.0) * cell).astype(np.float64)
         self.grid_origin = (x0, y0)
         self.grid_cell = cell
 

@@ -69,7 +69,14 @@ class Episode:
     status: str = RUNNING
     robot: str | None = None  # the robot that reached a goal
     time: float | None = None  # sim time when it ended (s)
-    collisions: dict[str, int] = field(default_factory=dict)
+    #: the robots' names and their collision counts (the drive's, counted in the step)
+    names: tuple[str, ...] = ()
+    counts: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+
+    @property
+    def collisions(self) -> dict[str, int]:
+        """Each robot's collisions this episode (read off the counts now: a new dict)."""
+        return dict(zip(self.names, self.counts.tolist(), strict=True))
 
 
 class World:
@@ -213,7 +220,8 @@ class World:
         # position model's own ``pose`` is its start pose for this episode.
         self.poses = np.array([m.pose2d for m in self.positions], dtype=float).reshape(-1, 3)
         self.drive.reset(self.poses, [self.rngs[m.index] for m in self.positions])
-        self.episode = Episode(collisions={m.name: 0 for m in self.positions})
+        names = tuple(m.name for m in self.positions)
+        self.episode = Episode(names=names, counts=self.drive.collisions)
         if self.sensing:
             self.sense()
 
@@ -297,8 +305,7 @@ class World:
         proposed = self.drive.propose(self.poses, dt)
         poses, stalled = self.physics.move(self.poses, proposed)
         d = self.drive
-        began = None
-        if stalled.any():
+        if stalled.any():  # each robot's collisions count here (the episode reads them)
             d.stall_steps = np.where(stalled, d.stall_steps + 1, 0)
             if self.collision_repeat_steps:  # the stall's first step, then every repeat
                 began = stalled & ((d.stall_steps - 1) % self.collision_repeat_steps == 0)
@@ -314,9 +321,6 @@ class World:
             self.sense()
         self.step_count += 1
         self.time = self.step_count * dt
-        if began is not None and began.any():
-            for i in np.nonzero(began)[0]:
-                self.episode.collisions[self.positions[i].name] += 1
         self._judge()
 
     def _set_goals(self) -> None:
