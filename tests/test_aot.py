@@ -15,7 +15,7 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import STAGE_WORLDS, WORLDS
+from conftest import STAGE_WORLDS, WORLDS, run_cli
 from zenstage.server.casters import aot, jit
 
 #: worlds each process steps: the e-puck's (IR lookup), the Pioneer's (sonar, blobfinder,
@@ -133,3 +133,22 @@ def test_every_kernel_is_declared_through_jit():
                  "zenstage.server.sim.contact.resolve",
                  "zenstage.server.casters.binning.bin_segments"):  # fmt: skip
         assert must in names
+
+
+def test_compile_says_whether_the_kernels_are_current_and_where():
+    found = aot.find()
+    r = run_cli("compile", "--check")
+    if found is None:
+        assert r.returncode == 1 and "not compiled for these sources" in r.stdout
+        return
+    assert r.returncode == 0 and str(found[0]) in r.stdout
+    r = run_cli("compile")  # nothing changed: nothing compiled
+    assert r.returncode == 0 and r.stdout.startswith("kernels: up to date")
+
+
+def test_compile_into_a_folder_it_cannot_write_is_one_line():
+    r = run_cli("compile", "-o", "/proc/zenstage-kernels")
+    assert r.returncode == 2
+    assert r.stderr.strip() == (
+        "zenstage compile: no writable directory for the kernels: /proc/zenstage-kernels"
+    )

@@ -72,11 +72,11 @@ def compile_kernels(out: Path | None, report: Callable[[str], None] = print) -> 
     from ..server.casters import aot, jit
 
     t0 = time.perf_counter()
-    n = learn_types()
     dirs = [out] if out is not None else aot.directories()
     target = next((d for d in dirs if _writable(d)), None)
     if target is None:
-        raise UserError(f"no writable directory for the kernels among {', '.join(map(str, dirs))}")
+        raise UserError(f"no writable directory for the kernels: {', '.join(map(str, dirs))}")
+    n = learn_types()
     so, notes = aot.build(jit.KERNELS, target)
     for line in notes:
         report(f"  {line}")
