@@ -165,8 +165,8 @@ class PositionArray:
         self.odom = np.array([m.localization == "odom" for m in models], dtype=bool)
         self._any_odom = bool(self.odom.any())
         vb = np.array([m.velocity_bounds for m in models], dtype=float).reshape(n, 8)
-        self.vmin = vb[:, [0, 2, 6]]
-        self.vmax = vb[:, [1, 3, 7]]
+        self.vmin = np.ascontiguousarray(vb[:, [0, 2, 6]])  # C order: one kernel type
+        self.vmax = np.ascontiguousarray(vb[:, [1, 3, 7]])
         self.wheelbase = np.array([m.wheelbase for m in models], dtype=float)
         self.cmd = np.zeros((n, 3))  # goal velocity (x, y, a) in the robot frame
         self.goal = np.zeros((n, 3))  # goal pose for position control
