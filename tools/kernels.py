@@ -76,6 +76,10 @@ def compile_kernels(out: Path | None, report: Callable[[str], None] = print) -> 
     target = next((d for d in dirs if _writable(d)), None)
     if target is None:
         raise UserError(f"no writable directory for the kernels: {', '.join(map(str, dirs))}")
+    try:
+        import numba.pycc  # noqa: F401 - pending deprecation since numba 0.57, still there in 0.68
+    except ImportError as e:
+        raise UserError(f"numba.pycc is not available ({e}): numba compiles the kernels") from None
     n = learn_types()
     so, notes = aot.build(jit.KERNELS, target)
     for line in notes:
