@@ -34,6 +34,8 @@ from collections.abc import Callable
 from types import ModuleType
 from typing import Any
 
+from . import aot
+
 #: numba's modules that probe for an optional package at import -> the module they import.
 HIDDEN = {
     "numba.np.arraymath": "scipy.linalg.cython_blas",  # numba.np.linalg.ensure_blas
@@ -71,8 +73,6 @@ def numba() -> ModuleType:
 def loaded() -> bool:
     """Whether compiled calls cost no start-up any more: numba is loaded, or the kernels
     compiled ahead of time are."""
-    from . import aot
-
     return _numba is not None or aot.module_loaded()
 
 
@@ -111,8 +111,6 @@ class Kernel:
     def compiled(self) -> Callable:
         """What a call runs: the ahead-of-time function, else numba's dispatcher."""
         if self._compiled is None:
-            from . import aot
-
             self._compiled = aot.function(self) or self.dispatcher
         return self._compiled
 
