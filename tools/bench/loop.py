@@ -22,6 +22,9 @@ from ..common import WORLDS
 from ..jobs import procs
 from .sim import arena_world_text
 
+#: Chosen: steps run before a lockstep client's or the world's own steps are timed
+WARMUP_STEPS = 101
+
 ECHO = textwrap.dedent(
     """
     import json, sys, time, zenoh
@@ -115,14 +118,18 @@ def _rss_mb(pid: int) -> float:
 
 
 def one_client(path: str, steps: int) -> dict:
-    """Lockstep steps per second for one position-only client, and the world's own step."""
+    """Lockstep steps per second for one position-only client, and the world's own step
+    (timed after a warm-up as the lockstep is: the first steps load the kernels, 1 ms
+    compiled ahead of time, 0.7 s from numba's cache, which made the step look 10x slower)."""
     w = world_mod.load(path)
+    for _ in range(WARMUP_STEPS):
+        w.step()
     t0 = time.perf_counter()
     for _ in range(steps):
         w.step()
     sim_step = (time.perf_counter() - t0) / steps
     with procs.server(path) as (ep, _p):
-        step = 1.0 / _drive(ep, steps, warmup=101)
+        step = 1.0 / _drive(ep, steps, warmup=WARMUP_STEPS)
     return {"step_s": step, "sim_step_s": sim_step}
 
 
