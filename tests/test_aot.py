@@ -8,6 +8,7 @@ must agree on every state and reading, with no call of the wrong types and numba
 
 from __future__ import annotations
 
+import importlib.machinery
 import json
 import os
 import subprocess
@@ -152,3 +153,26 @@ def test_compile_into_a_folder_it_cannot_write_is_one_line():
     assert r.stderr.strip() == (
         "zenstage compile: no writable directory for the kernels: /proc/zenstage-kernels"
     )
+
+
+def test_a_module_that_will_not_load_leaves_the_kernels_to_numba(monkeypatch, tmp_path):
+    """A broken file under the right name (a build cut short, a disk error) is no error for a
+    world: numba compiles the kernels, and ``compile --check`` says why."""
+    name = aot.module_name(aot.source_key())
+    suffix = importlib.machinery.EXTENSION_SUFFIXES[0]
+    (tmp_path / (name + suffix)).write_bytes(b"not a shared object")
+    (tmp_path / (name + ".json")).write_text('{"kernels": {}}')
+    code = (
+        "from zenstage.server.casters import aot\n"
+        "from zenstage.server.sim import world\n"
+        f"w = world.load({str(WORLDS / 's1.world')!r}); w.step()\n"
+        "print(aot.module_loaded(), aot.load_error() is not None)"
+    )
+    env = {**os.environ, "ZENSTAGE_KERNELS": str(tmp_path)}
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                       timeout=300, env=env)  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == ["False", "True"]
+    monkeypatch.setenv("ZENSTAGE_KERNELS", str(tmp_path))
+    r = run_cli("compile", "--check")
+    assert r.returncode == 1 and "numba compiles them" in r.stdout

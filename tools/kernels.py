@@ -100,7 +100,10 @@ def cmd_compile(args: argparse.Namespace) -> int:
     from ..server.casters import aot
 
     if args.check:
-        found = aot.find()
+        found, error = aot.find(), aot.load_error()
+        if error:
+            print(f"kernels: {error} (numba compiles them; zenstage compile --force)")
+            return 1
         print(f"kernels: {found[0] if found else 'not compiled for these sources'}")
         return 0 if found else 1
     if not args.force and args.output is None and aot.find() is not None:

@@ -101,13 +101,24 @@ def _load() -> tuple[ModuleType | None, dict]:
         found = find()
         if found is not None:
             so, meta = found
-            spec = importlib.util.spec_from_file_location(so.name.split(".")[0], so)
-            if spec is not None and spec.loader is not None:
+            try:  # an accelerator only: one that will not load leaves the kernels to numba
+                spec = importlib.util.spec_from_file_location(so.name.split(".")[0], so)
+                if spec is None or spec.loader is None:
+                    raise ImportError(f"no loader for {so}")
                 mod = importlib.util.module_from_spec(spec)
                 spec.loader.exec_module(mod)
                 table = json.loads(meta.read_text())["kernels"]
+            except (ImportError, OSError, ValueError, KeyError, TypeError) as e:
+                mod, table = None, {}
+                _state["error"] = f"{so}: {type(e).__name__}: {e}"
     _state.update(module=mod, table=table)
     return mod, table
+
+
+def load_error() -> str | None:
+    """Why a module built for these sources did not load (None: it did, or there is none)."""
+    _load()
+    return _state.get("error")
 
 
 def module_loaded() -> bool:
@@ -120,9 +131,10 @@ def function(kernel: Any) -> Callable | None:
     first call, or every call with ``ZENSTAGE_AOT_CHECK=1``); None if the module lacks it."""
     mod, table = _load()
     entry = table.get(kernel.qualname)
-    if mod is None or entry is None:
+    func = getattr(mod, entry["export"], None) if mod is not None and entry else None
+    if func is None:
         return None
-    return _Checked(kernel, getattr(mod, entry["export"]), entry["args"])
+    return _Checked(kernel, func, entry["args"])
 
 
 class _Checked:
