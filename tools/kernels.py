@@ -28,7 +28,7 @@ TYPE_STEPS = 20
 TYPE_SPEED = (0.3, 0.5)
 
 
-def learn_types(report: Callable[[str], None] = lambda line: None) -> int:
+def learn_types() -> int:
     """Step the bundled worlds under numba's JIT so each kernel's dispatcher holds the types it
     was called with; returns the worlds stepped."""
     os.environ["ZENSTAGE_AOT"] = "0"  # the JIT's dispatchers, not a module built before
@@ -49,7 +49,6 @@ def learn_types(report: Callable[[str], None] = lambda line: None) -> int:
             paths.append(Path(tmp) / f"{name}.world")
         for p in paths:
             _step(world_mod.load(str(p), seed=1))
-            report(f"  {p.name}")
     return len(paths)
 
 
@@ -99,15 +98,16 @@ def _writable(d: Path) -> bool:
 def cmd_compile(args: argparse.Namespace) -> int:
     from ..server.casters import aot
 
+    found = aot.find()  # a hash over the simulation's sources: once
     if args.check:
-        found, error = aot.find(), aot.load_error()
+        error = aot.load_error() if found else None
         if error:
             print(f"kernels: {error} (numba compiles them; zenstage compile --force)")
             return 1
         print(f"kernels: {found[0] if found else 'not compiled for these sources'}")
         return 0 if found else 1
-    if not args.force and args.output is None and aot.find() is not None:
-        print(f"kernels: up to date ({aot.find()[0]})")
+    if not args.force and args.output is None and found is not None:
+        print(f"kernels: up to date ({found[0]})")
         return 0
     compile_kernels(args.output)
     return 0

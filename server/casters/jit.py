@@ -103,8 +103,14 @@ class Kernel:
     def dispatcher(self) -> Callable:
         """numba's dispatcher of this kernel (made now; compiled on its first call)."""
         if self._dispatcher is None:
-            self._dispatcher = numba().njit(**self.options)(self.py_func)
+            self._make()
             _bind()
+        return self._dispatcher
+
+    def _make(self) -> Callable:
+        """numba's dispatcher, made once (not yet bound into the modules: :func:`_bind`)."""
+        if self._dispatcher is None:
+            self._dispatcher = numba().njit(**self.options)(self.py_func)
         return self._dispatcher
 
     @property
@@ -140,8 +146,6 @@ def _bind() -> None:
         glob = vars(mod)
         for key, value in list(glob.items()):
             if isinstance(value, Kernel):
-                if value._dispatcher is None:
-                    value._dispatcher = nb.njit(**value.options)(value.py_func)
-                glob[key] = value._dispatcher
+                glob[key] = value._make()
             elif value is prange and mod.__name__ != __name__:
                 glob[key] = nb.prange
